@@ -1,0 +1,3 @@
+//! The `sds` binary: thin glue over the library crates.
+
+fn main() {}
