@@ -179,22 +179,17 @@ impl Action {
 }
 
 /// How an agent moves.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", tag = "type")]
 pub enum Kinematics {
     /// The paper's unicycle (eq. 6).
+    #[default]
     Unicycle,
     /// Axis-aligned moves of `step` pixels per tick (eq. 20-21; the paper's step is 1).
     Grid {
         /// Pixels per move.
         step: f64,
     },
-}
-
-impl Default for Kinematics {
-    fn default() -> Self {
-        Kinematics::Unicycle
-    }
 }
 
 /// Why an action was refused before it reached the dynamics.

@@ -4,6 +4,16 @@
 //! or terminals. Same seed and inputs give bit-identical results.
 
 pub mod agent;
+pub mod broadphase;
 pub mod dynamics;
+pub mod episode;
 pub mod goal;
 pub mod map;
+pub mod metrics;
+pub mod recording;
+pub mod rng;
+pub mod scenario;
+pub mod stats;
+#[cfg(any(test, feature = "testing"))]
+pub mod testing;
+pub mod world;

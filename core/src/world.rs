@@ -1,0 +1,525 @@
+//! The world state and the fixed-timestep `step`: motion, walls, ghosts, contacts, goals, metrics.
+//!
+//! All state lives in [`World`] and is passed to [`step`] explicitly, so a cloned world is a
+//! snapshot that continues identically.
+
+use std::sync::Arc;
+
+use crate::agent::{
+    ActOutput, AgentFault, FaultKind, KeyEvent, MAX_DEBUG_POINTS, MAX_DEBUG_POLYLINES, Observation,
+    OtherView, Outcome,
+};
+use crate::broadphase::Grid;
+use crate::dynamics::{Action, Kinematics, Pose, free_motion, validate_action};
+use crate::goal::{Goal, GoalRules, GoalTracker, Surroundings};
+use crate::map::Map;
+use crate::recording::{Frame, Recording};
+
+/// Per-episode rules that `step` applies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepConfig {
+    /// Goal and personal-space thresholds.
+    pub rules: GoalRules,
+    /// End an agent's run on its first contact with another agent or a ghost.
+    pub end_on_collision: bool,
+    /// Episode length in ticks.
+    pub time_limit: u64,
+    /// Whether observations reveal other agents' goals.
+    pub goals_visible: bool,
+}
+
+/// Whether a body is driven live or replayed from a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Driven by a controller; `slot` indexes [`World::live`].
+    Live {
+        /// Index into the live agents.
+        slot: usize,
+    },
+    /// Replayed; `track` indexes [`World::ghosts`].
+    Ghost {
+        /// Index into the ghost recordings.
+        track: usize,
+    },
+}
+
+/// A disc in the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Id, unique in the episode: live agents first, then ghosts.
+    pub id: u32,
+    /// Live or ghost.
+    pub role: Role,
+    /// Current pose.
+    pub pose: Pose,
+    /// Disc radius.
+    pub radius: f64,
+    /// The goal it pursues.
+    pub goal: Goal,
+    /// Action taken on the previous tick.
+    pub last_action: Option<Action>,
+    /// Whether it is in the world now (ghosts outside their recording, finished agents are not).
+    pub present: bool,
+}
+
+/// A live agent's running state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveAgent {
+    /// Body id.
+    pub id: u32,
+    /// Display name.
+    pub name: String,
+    /// Agent kind as named in the scenario.
+    pub kind: String,
+    /// Driven by a person.
+    pub human: bool,
+    /// Kinematics.
+    pub kinematics: Kinematics,
+    /// `None` while running.
+    pub outcome: Option<Outcome>,
+    /// Tick at which the run ended.
+    pub end_tick: Option<u64>,
+    /// Goal progress state.
+    pub tracker: GoalTracker,
+    /// The fault that stopped it, if any.
+    pub fault: Option<AgentFault>,
+    /// Contacts (body ids) at the end of the previous tick, sorted.
+    pub contacts: Vec<u32>,
+    /// Whether a wall blocked the previous tick's motion.
+    pub wall_blocked: bool,
+    /// Metrics accumulated so far.
+    pub stats: LiveStats,
+    /// The run so far, one frame per tick.
+    pub frames: Vec<Frame>,
+    /// Fuel per act, when metered.
+    pub fuel: Vec<u64>,
+    /// Latest debug drawing.
+    pub debug: Vec<crate::agent::Polyline>,
+}
+
+/// Raw per-agent counters; [`crate::metrics`] turns them into reported metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LiveStats {
+    /// Ticks spent running.
+    pub ticks: u64,
+    /// Distance travelled in pixels.
+    pub path_length: f64,
+    /// Wall contact onsets.
+    pub wall_contacts: u32,
+    /// Contact onsets with live agents.
+    pub agent_contacts: u32,
+    /// Contact onsets with ghosts.
+    pub ghost_contacts: u32,
+    /// Smallest centre distance to any other present body seen.
+    pub min_distance: f64,
+    /// Ticks with another body's centre inside personal space.
+    pub personal_space_ticks: u64,
+}
+
+/// Something that happened during a tick; golden logs of these are snapshot-tested.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// An agent started touching another agent or a ghost.
+    Contact {
+        /// Tick at which contact was observed.
+        tick: u64,
+        /// The live agent.
+        agent: u32,
+        /// The body touched.
+        other: u32,
+        /// True if the body touched is a ghost.
+        ghost: bool,
+    },
+    /// A wall started blocking an agent.
+    WallContact {
+        /// Tick.
+        tick: u64,
+        /// The live agent.
+        agent: u32,
+    },
+    /// An agent's run ended.
+    Finished {
+        /// Tick.
+        tick: u64,
+        /// The live agent.
+        agent: u32,
+        /// How.
+        outcome: Outcome,
+    },
+    /// An agent faulted; it stays in place as an obstacle.
+    Fault {
+        /// Tick.
+        tick: u64,
+        /// The live agent.
+        agent: u32,
+        /// Category.
+        kind: FaultKind,
+        /// Reason.
+        message: String,
+    },
+}
+
+/// What one `step` did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepReport {
+    /// Events in a deterministic order (by agent id within each kind).
+    pub events: Vec<Event>,
+    /// True once every live agent has finished or the time limit has passed.
+    pub done: bool,
+}
+
+/// The whole mutable state of an episode.
+#[derive(Debug, Clone)]
+pub struct World {
+    /// The static map.
+    pub map: Arc<Map>,
+    /// Current tick; poses describe the world at this tick.
+    pub tick: u64,
+    /// Every body, live agents first (id = index).
+    pub bodies: Vec<Body>,
+    /// Live agents by slot.
+    pub live: Vec<LiveAgent>,
+    /// Ghost recordings by track.
+    pub ghosts: Vec<Arc<Recording>>,
+    /// Broad-phase scratch; not part of the state's meaning.
+    grid: Grid,
+    max_radius: f64,
+}
+
+/// One tick of free motion followed by wall resolution: the motion model everyone shares.
+///
+/// Returns the new pose and whether a wall blocked the motion.
+pub fn advance(
+    map: &Map,
+    pose: Pose,
+    radius: f64,
+    action: Action,
+    kinematics: Kinematics,
+) -> (Pose, bool) {
+    let (delta, theta) = free_motion(pose, action, kinematics);
+    let moved = map.move_disc(pose.position(), radius, delta);
+    (
+        Pose {
+            x: moved.end.x,
+            y: moved.end.y,
+            theta,
+        },
+        moved.blocked,
+    )
+}
+
+impl World {
+    /// Builds a world from already placed live bodies and ghost recordings.
+    pub fn new(map: Arc<Map>, live: Vec<(LiveAgent, Body)>, ghosts: Vec<Arc<Recording>>) -> Self {
+        let mut bodies = Vec::with_capacity(live.len() + ghosts.len());
+        let mut agents = Vec::with_capacity(live.len());
+        for (slot, (mut agent, mut body)) in live.into_iter().enumerate() {
+            body.id = slot as u32;
+            body.role = Role::Live { slot };
+            agent.id = body.id;
+            agent.tracker = GoalTracker::new(&body.goal, body.pose.position());
+            agent.stats.min_distance = f64::INFINITY;
+            agent.frames = vec![Frame {
+                pose: body.pose,
+                action: None,
+            }];
+            bodies.push(body);
+            agents.push(agent);
+        }
+        for (track, rec) in ghosts.iter().enumerate() {
+            let id = bodies.len() as u32;
+            let frame = rec.frame_at(0);
+            bodies.push(Body {
+                id,
+                role: Role::Ghost { track },
+                pose: frame.map_or(rec.frames[0].pose, |f| f.pose),
+                radius: rec.agent.radius,
+                goal: rec.agent.goal,
+                last_action: None,
+                present: frame.is_some(),
+            });
+        }
+        let max_radius = bodies.iter().map(|b| b.radius).fold(1.0, f64::max);
+        Self {
+            map,
+            tick: 0,
+            bodies,
+            live: agents,
+            ghosts,
+            grid: Grid::default(),
+            max_radius,
+        }
+    }
+
+    /// True while the live agent in `slot` still acts.
+    pub fn is_running(&self, slot: usize) -> bool {
+        self.live[slot].outcome.is_none()
+    }
+
+    /// The observation the live agent in `slot` gets at the current tick.
+    pub fn observe(&self, slot: usize, cfg: &StepConfig, keys: Vec<KeyEvent>) -> Observation {
+        let agent = &self.live[slot];
+        let body = &self.bodies[agent.id as usize];
+        let others = self
+            .bodies
+            .iter()
+            .filter(|b| b.present && b.id != body.id)
+            .map(|b| OtherView {
+                id: b.id,
+                pose: b.pose,
+                last_action: b.last_action,
+                radius: b.radius,
+                ghost: matches!(b.role, Role::Ghost { .. }),
+                goal: cfg.goals_visible.then_some(b.goal.kind),
+            })
+            .collect();
+        Observation {
+            tick: self.tick,
+            pose: body.pose,
+            last_action: body.last_action,
+            goal: body.goal,
+            goal_progress: agent
+                .tracker
+                .progress(&body.goal, &cfg.rules, body.pose.position()),
+            others,
+            keys,
+        }
+    }
+
+    /// Recordings of every live agent's run so far (complete once the episode is done).
+    pub fn recordings(&self, scenario: &str, seed: u64) -> Vec<Recording> {
+        self.live
+            .iter()
+            .map(|a| {
+                let body = &self.bodies[a.id as usize];
+                Recording {
+                    format: crate::recording::RECORDING_FORMAT.to_string(),
+                    version: crate::recording::RECORDING_VERSION,
+                    scenario: scenario.to_string(),
+                    seed,
+                    agent: crate::recording::RecordedAgent {
+                        name: a.name.clone(),
+                        kind: a.kind.clone(),
+                        human: a.human,
+                        goal: body.goal,
+                        radius: body.radius,
+                        kinematics: a.kinematics,
+                    },
+                    start_tick: 0,
+                    outcome: a.outcome.unwrap_or(Outcome::Timeout),
+                    frames: a.frames.clone(),
+                    fuel: a.fuel.clone(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// What a controller answered for one live agent this tick.
+pub type Answer = Option<Result<ActOutput, AgentFault>>;
+
+fn check_debug(out: &ActOutput) -> Result<(), AgentFault> {
+    let points: usize = out.debug.iter().map(|p| p.points.len()).sum();
+    if out.debug.len() > MAX_DEBUG_POLYLINES || points > MAX_DEBUG_POINTS {
+        return Err(AgentFault::new(
+            FaultKind::OversizedDebug,
+            format!(
+                "debug drawing has {} polylines and {points} points (limits {MAX_DEBUG_POLYLINES} and {MAX_DEBUG_POINTS})",
+                out.debug.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Advances the world by one tick. `answers[slot]` is the live agent's answer (`None` if not asked).
+pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepReport {
+    let mut report = StepReport::default();
+    let tick = world.tick;
+    let map = Arc::clone(&world.map);
+
+    // 1. Live agents move (or fault) using the answers to the observation of this tick.
+    for slot in 0..world.live.len() {
+        if world.live[slot].outcome.is_some() {
+            continue;
+        }
+        let id = world.live[slot].id as usize;
+        let kinematics = world.live[slot].kinematics;
+        let answer = answers.get(slot).cloned().flatten().unwrap_or_else(|| {
+            Err(AgentFault::new(
+                FaultKind::Other,
+                "no answer for a running agent",
+            ))
+        });
+        let validated = answer.and_then(|out| {
+            check_debug(&out)?;
+            let action = validate_action(out.action, kinematics)
+                .map_err(|e| AgentFault::new(FaultKind::InvalidAction, e.to_string()))?;
+            Ok((action, out))
+        });
+        match validated {
+            Ok((action, out)) => {
+                let body = &mut world.bodies[id];
+                let (pose, blocked) = advance(&map, body.pose, body.radius, action, kinematics);
+                let agent = &mut world.live[slot];
+                agent.stats.path_length += pose.position().distance(body.pose.position());
+                if blocked && !agent.wall_blocked {
+                    agent.stats.wall_contacts += 1;
+                    report.events.push(Event::WallContact {
+                        tick: tick + 1,
+                        agent: body.id,
+                    });
+                }
+                agent.wall_blocked = blocked;
+                if let Some(last) = agent.frames.last_mut() {
+                    last.action = Some(action);
+                }
+                agent.frames.push(Frame { pose, action: None });
+                if let Some(f) = out.fuel {
+                    agent.fuel.push(f);
+                }
+                agent.debug = out.debug;
+                agent.stats.ticks += 1;
+                body.pose = pose;
+                body.last_action = Some(action);
+            }
+            Err(fault) => {
+                // A faulted agent freezes where it is and stays an obstacle.
+                let agent = &mut world.live[slot];
+                report.events.push(Event::Fault {
+                    tick,
+                    agent: agent.id,
+                    kind: fault.kind,
+                    message: fault.message.clone(),
+                });
+                report.events.push(Event::Finished {
+                    tick,
+                    agent: agent.id,
+                    outcome: Outcome::Fault,
+                });
+                agent.outcome = Some(Outcome::Fault);
+                agent.end_tick = Some(tick);
+                agent.fault = Some(fault);
+                // Metered runs keep one fuel entry per action; the failed call has none.
+                agent.fuel.truncate(agent.frames.len() - 1);
+                world.bodies[id].last_action = None;
+            }
+        }
+    }
+
+    // 2. Ghosts move to their recorded poses for the next tick.
+    let next = tick + 1;
+    for body in world.bodies.iter_mut() {
+        if let Role::Ghost { track } = body.role {
+            let rec = &world.ghosts[track];
+            match rec.frame_at(next) {
+                Some(f) => {
+                    body.pose = f.pose;
+                    body.present = true;
+                    body.last_action = next
+                        .checked_sub(rec.start_tick + 1)
+                        .and_then(|k| rec.frames[k as usize].action);
+                }
+                None => body.present = false,
+            }
+        }
+    }
+    world.tick = next;
+
+    // 3. Contacts, distances and goals, on the positions at the new tick.
+    let (w, h) = (map.width, map.height);
+    let cell = (4.0 * world.max_radius).max(cfg.rules.personal_space);
+    let present = world
+        .bodies
+        .iter()
+        .filter(|b| b.present)
+        .map(|b| (b.id, b.pose.position()));
+    world.grid.rebuild(w, h, cell, present);
+    let mut finished = Vec::new();
+    for slot in 0..world.live.len() {
+        if world.live[slot].outcome.is_some() {
+            continue;
+        }
+        let id = world.live[slot].id;
+        let body = &world.bodies[id as usize];
+        let p = body.pose.position();
+        let r = body.radius;
+        let mut contacts = Vec::new();
+        world
+            .grid
+            .for_each_within(p, r + world.max_radius, |other, q| {
+                if other != id && q.distance(p) < r + world.bodies[other as usize].radius {
+                    contacts.push(other);
+                }
+            });
+        contacts.sort_unstable();
+        let nearest = world.grid.nearest(p, id).map_or(f64::INFINITY, |(_, d)| d);
+        let agent = &mut world.live[slot];
+        let mut collided = false;
+        for &other in &contacts {
+            if agent.contacts.binary_search(&other).is_err() {
+                let ghost = matches!(world.bodies[other as usize].role, Role::Ghost { .. });
+                if ghost {
+                    agent.stats.ghost_contacts += 1;
+                } else {
+                    agent.stats.agent_contacts += 1;
+                }
+                collided = true;
+                report.events.push(Event::Contact {
+                    tick: next,
+                    agent: id,
+                    other,
+                    ghost,
+                });
+            }
+        }
+        agent.stats.min_distance = agent.stats.min_distance.min(nearest);
+        if nearest < cfg.rules.personal_space {
+            agent.stats.personal_space_ticks += 1;
+        }
+        let around = Surroundings {
+            nearest,
+            in_contact: !contacts.is_empty(),
+        };
+        agent.contacts = contacts;
+        let goal = world.bodies[id as usize].goal;
+        let reached = agent.tracker.update(&goal, &cfg.rules, p, around);
+        let outcome = if reached {
+            Some(Outcome::Success)
+        } else if collided && cfg.end_on_collision {
+            Some(Outcome::Collision)
+        } else if next >= cfg.time_limit {
+            Some(Outcome::Timeout)
+        } else {
+            None
+        };
+        if let Some(outcome) = outcome {
+            agent.outcome = Some(outcome);
+            agent.end_tick = Some(next);
+            finished.push((slot, id, outcome));
+        }
+    }
+    for (_, id, outcome) in finished {
+        // Finished agents leave the world, as players leave the game.
+        world.bodies[id as usize].present = false;
+        report.events.push(Event::Finished {
+            tick: next,
+            agent: id,
+            outcome,
+        });
+    }
+    // Faulted agents stay as obstacles but no longer run; the episode ends when nobody runs.
+    report.done = world.live.iter().all(|a| a.outcome.is_some()) || next >= cfg.time_limit;
+    if next >= cfg.time_limit {
+        for agent in world.live.iter_mut().filter(|a| a.outcome.is_none()) {
+            agent.outcome = Some(Outcome::Timeout);
+            agent.end_tick = Some(next);
+            report.events.push(Event::Finished {
+                tick: next,
+                agent: agent.id,
+                outcome: Outcome::Timeout,
+            });
+        }
+    }
+    report
+}

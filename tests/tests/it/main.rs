@@ -1,0 +1,10 @@
+//! The one integration-test binary of sds: each module guards one property across crates.
+#![expect(
+    clippy::unwrap_used,
+    reason = "test helpers fail loudly on unexpected errors"
+)]
+
+mod bad_scenarios;
+mod determinism;
+mod dynamics;
+mod events;
