@@ -157,11 +157,7 @@ pub struct ActOutput {
 impl ActOutput {
     /// An output with no drawing and no fuel figure.
     pub fn action(action: Action) -> Self {
-        Self {
-            action,
-            debug: Vec::new(),
-            fuel: None,
-        }
+        Self { action, debug: Vec::new(), fuel: None }
     }
 }
 
@@ -202,10 +198,7 @@ pub struct AgentFault {
 impl AgentFault {
     /// Builds a fault.
     pub fn new(kind: FaultKind, message: impl Into<String>) -> Self {
-        Self {
-            kind,
-            message: message.into(),
-        }
+        Self { kind, message: message.into() }
     }
 }
 

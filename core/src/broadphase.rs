@@ -20,13 +20,7 @@ pub struct Grid {
 
 impl Grid {
     /// Rebuilds the grid over `bodies` (index, position) for a world of the given size.
-    pub fn rebuild(
-        &mut self,
-        width: f64,
-        height: f64,
-        cell: f64,
-        bodies: impl Iterator<Item = (u32, Vec2)>,
-    ) {
+    pub fn rebuild(&mut self, width: f64, height: f64, cell: f64, bodies: impl Iterator<Item = (u32, Vec2)>) {
         self.cell = cell.max(1.0);
         self.cols = ((width / self.cell).ceil() as usize).max(1);
         self.rows = ((height / self.cell).ceil() as usize).max(1);
@@ -93,44 +87,110 @@ impl Grid {
         }
     }
 
+    /// Visits the cells on the border of the square ring at Chebyshev distance `ring` from (cx, cy).
+    fn for_ring(&self, cx: usize, cy: usize, ring: usize, mut f: impl FnMut(&[u32])) {
+        let (cx, cy, r) = (cx as isize, cy as isize, ring as isize);
+        let (cols, rows) = (self.cols as isize, self.rows as isize);
+        let mut visit = |x: isize, y: isize| {
+            if (0..cols).contains(&x) && (0..rows).contains(&y) {
+                f(self.cell_items(x as usize, y as usize));
+            }
+        };
+        if r == 0 {
+            visit(cx, cy);
+            return;
+        }
+        for x in cx - r..=cx + r {
+            visit(x, cy - r);
+            visit(x, cy + r);
+        }
+        for y in cy - r + 1..cy + r {
+            visit(cx - r, y);
+            visit(cx + r, y);
+        }
+    }
+
     /// The body nearest to `p` other than `skip`, as (id, distance), searching rings outwards.
     pub fn nearest(&self, p: Vec2, skip: u32) -> Option<(u32, f64)> {
         let (cx, cy) = self.cell_coords(p);
         let mut best: Option<(u32, f64)> = None;
-        let max_ring = self.cols.max(self.rows);
-        for ring in 0..=max_ring {
-            let lo_x = cx.saturating_sub(ring);
-            let lo_y = cy.saturating_sub(ring);
-            let hi_x = (cx + ring).min(self.cols - 1);
-            let hi_y = (cy + ring).min(self.rows - 1);
-            for y in lo_y..=hi_y {
-                for x in lo_x..=hi_x {
-                    // Only the ring's border: inner cells were visited already.
-                    let on_ring = x.abs_diff(cx) == ring || y.abs_diff(cy) == ring;
-                    if !on_ring {
-                        continue;
-                    }
-                    for &id in self.cell_items(x, y) {
-                        if id == skip {
-                            continue;
-                        }
-                        let d2 = self.positions[id as usize].distance_squared(p);
-                        // Ties go to the lower id so the answer never depends on cell order.
-                        if best.is_none_or(|(bid, bd)| d2 < bd || (d2 == bd && id < bid)) {
-                            best = Some((id, d2));
-                        }
-                    }
+        let total = self.items.len();
+        let mut seen = 0;
+        let consider = |items: &[u32], best: &mut Option<(u32, f64)>| {
+            for &id in items.iter().filter(|&&id| id != skip) {
+                let d2 = self.positions[id as usize].distance_squared(p);
+                // Ties go to the lower id so the answer never depends on cell order.
+                if best.is_none_or(|(bid, bd)| d2 < bd || (d2 == bd && id < bid)) {
+                    *best = Some((id, d2));
                 }
             }
+        };
+        if total <= 64 {
+            // Few bodies: scanning them all beats walking empty rings.
+            consider(&self.items, &mut best);
+            seen = total;
+        }
+        for ring in 0..=self.cols.max(self.rows) {
+            if seen >= total {
+                break;
+            }
+            self.for_ring(cx, cy, ring, |items| {
+                seen += items.len();
+                consider(items, &mut best);
+            });
+            if seen >= total {
+                break;
+            }
             // Every unvisited cell lies at least `ring * cell` away from p.
-            if let Some((_, d2)) = best {
-                let reach = ring as f64 * self.cell;
-                if d2 <= reach * reach {
-                    break;
-                }
+            let reach = ring as f64 * self.cell;
+            if best.is_some_and(|(_, d2)| d2 <= reach * reach) {
+                break;
             }
         }
         best.map(|(id, _)| (id, self.positions[id as usize].distance(p)))
+    }
+
+    /// Up to `k` bodies nearest to `p` other than `skip`, nearest first, ties broken by id.
+    pub fn k_nearest(&self, p: Vec2, k: usize, skip: u32, out: &mut Vec<(u32, f64)>) {
+        out.clear();
+        if k == 0 {
+            return;
+        }
+        let (cx, cy) = self.cell_coords(p);
+        let total = self.items.len();
+        let mut seen = 0;
+        if total <= 4 * k {
+            // Few bodies: scanning them all beats walking empty rings.
+            out.extend(
+                self.items.iter().filter(|&&id| id != skip).map(|&id| (id, self.positions[id as usize].distance(p))),
+            );
+            seen = total;
+        }
+        for ring in 0..=self.cols.max(self.rows) {
+            if seen >= total {
+                break;
+            }
+            self.for_ring(cx, cy, ring, |items| {
+                seen += items.len();
+                out.extend(
+                    items.iter().filter(|&&id| id != skip).map(|&id| (id, self.positions[id as usize].distance(p))),
+                );
+            });
+            if seen >= total {
+                break;
+            }
+            // Bodies within `ring * cell` are all found once that many rings are done.
+            let reach = ring as f64 * self.cell;
+            if out.len() >= k && out.iter().filter(|(_, d)| *d <= reach).count() >= k {
+                break;
+            }
+        }
+        let order = |a: &(u32, f64), b: &(u32, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
+        if out.len() > k {
+            out.select_nth_unstable_by(k - 1, order);
+            out.truncate(k);
+        }
+        out.sort_unstable_by(order);
     }
 }
 
@@ -161,6 +221,14 @@ mod tests {
                 .fold(None, |b: Option<(u32, f64)>, (i, d)| if b.is_none_or(|(_, bd)| d < bd) { Some((i, d)) } else { b });
             let near = g.nearest(q, 0);
             prop_assert_eq!(near.map(|n| n.1), brute.map(|b| b.1));
+
+            let mut all: Vec<(u32, f64)> = pts.iter().enumerate().skip(1)
+                .map(|(i, &(x, y))| (i as u32, Vec2::new(x, y).distance(q))).collect();
+            all.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            all.truncate(5);
+            let mut got = Vec::new();
+            g.k_nearest(q, 5, 0, &mut got);
+            prop_assert_eq!(got, all);
         }
     }
 }

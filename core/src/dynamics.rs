@@ -85,11 +85,7 @@ pub struct Pose {
 impl Pose {
     /// Builds a pose, wrapping the heading into [-180, 180).
     pub fn new(x: f64, y: f64, theta: f64) -> Self {
-        Self {
-            x,
-            y,
-            theta: wrap_degrees(theta),
-        }
+        Self { x, y, theta: wrap_degrees(theta) }
     }
 
     /// The position part of the pose.
@@ -119,12 +115,7 @@ pub enum GridMove {
 
 impl GridMove {
     /// All moves, in the order the DQN's output layer uses.
-    pub const ALL: [GridMove; 4] = [
-        GridMove::Up,
-        GridMove::Down,
-        GridMove::Left,
-        GridMove::Right,
-    ];
+    pub const ALL: [GridMove; 4] = [GridMove::Up, GridMove::Down, GridMove::Left, GridMove::Right];
 
     /// Unit displacement of the move.
     pub fn delta(self) -> Vec2 {
@@ -243,14 +234,12 @@ pub fn validate_action(action: Action, kinematics: Kinematics) -> Result<Action,
             })
         }
         (Action::Grid(m), Kinematics::Grid { .. }) => Ok(Action::Grid(m)),
-        (Action::Grid(_), Kinematics::Unicycle) => Err(ActionError::WrongKinematics {
-            given: "grid",
-            expected: "unicycle",
-        }),
-        (Action::Unicycle { .. }, Kinematics::Grid { .. }) => Err(ActionError::WrongKinematics {
-            given: "unicycle",
-            expected: "grid",
-        }),
+        (Action::Grid(_), Kinematics::Unicycle) => {
+            Err(ActionError::WrongKinematics { given: "grid", expected: "unicycle" })
+        }
+        (Action::Unicycle { .. }, Kinematics::Grid { .. }) => {
+            Err(ActionError::WrongKinematics { given: "unicycle", expected: "grid" })
+        }
     }
 }
 
@@ -261,11 +250,7 @@ pub fn wrap_degrees(theta: f64) -> f64 {
     }
     let wrapped = (theta + 180.0).rem_euclid(360.0) - 180.0;
     // rem_euclid can round up to exactly 360 for tiny negative inputs.
-    if wrapped >= 180.0 {
-        wrapped - 360.0
-    } else {
-        wrapped
-    }
+    if wrapped >= 180.0 { wrapped - 360.0 } else { wrapped }
 }
 
 /// The free motion of eq. 6 / eq. 21, before walls are taken into account.
@@ -301,29 +286,11 @@ mod tests {
     #[test]
     fn validate_rejects_nan_and_range() {
         let u = Kinematics::Unicycle;
-        assert!(
-            validate_action(
-                Action::Unicycle {
-                    v_p: f64::NAN,
-                    v_r: 0.0
-                },
-                u
-            )
-            .is_err()
-        );
+        assert!(validate_action(Action::Unicycle { v_p: f64::NAN, v_r: 0.0 }, u).is_err());
         assert!(validate_action(Action::Unicycle { v_p: 2.5, v_r: 0.0 }, u).is_err());
         assert_eq!(
-            validate_action(
-                Action::Unicycle {
-                    v_p: 2.0 + 1e-9,
-                    v_r: -2.0
-                },
-                u
-            ),
-            Ok(Action::Unicycle {
-                v_p: 2.0,
-                v_r: -2.0
-            })
+            validate_action(Action::Unicycle { v_p: 2.0 + 1e-9, v_r: -2.0 }, u),
+            Ok(Action::Unicycle { v_p: 2.0, v_r: -2.0 })
         );
         assert!(validate_action(Action::Grid(GridMove::Up), u).is_err());
     }

@@ -10,9 +10,7 @@ use crate::metrics::{self, AgentMetrics};
 use crate::recording::Recording;
 use crate::rng::{Rng, derive_seed};
 use crate::scenario::{GoalSpec, Scenario, Spawn};
-use crate::world::{
-    Answer, Body, Event, LiveAgent, LiveStats, Role, StepConfig, StepReport, World, step,
-};
+use crate::world::{Answer, Body, Event, LiveAgent, LiveStats, Role, StepConfig, StepReport, World, step};
 
 /// Why a scenario could not be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -89,37 +87,23 @@ const SPAWN_GAP: f64 = 2.0;
 fn goal_for(spec: GoalSpec, map: &Map, rng: &mut Rng) -> Goal {
     let kind = match spec {
         GoalSpec::Fixed(kind, target) => {
-            return Goal {
-                kind,
-                target: target.or_else(|| kind.gem().and_then(|c| map.gem(c)).map(|g| g.position)),
-            };
+            return Goal { kind, target: target.or_else(|| kind.gem().and_then(|c| map.gem(c)).map(|g| g.position)) };
         }
         GoalSpec::Random => {
-            let choices: Vec<GoalKind> = GoalKind::SOCIAL
-                .into_iter()
-                .filter(|k| k.gem().is_none_or(|c| map.gem(c).is_some()))
-                .collect();
+            let choices: Vec<GoalKind> =
+                GoalKind::SOCIAL.into_iter().filter(|k| k.gem().is_none_or(|c| map.gem(c).is_some())).collect();
             choices[rng.below(choices.len() as u64) as usize]
         }
     };
-    Goal {
-        kind,
-        target: kind.gem().and_then(|c| map.gem(c)).map(|g| g.position),
-    }
+    Goal { kind, target: kind.gem().and_then(|c| map.gem(c)).map(|g| g.position) }
 }
 
 impl Episode {
     /// Spawns the scenario's agents among `ghosts`; everything random derives from `seed`.
-    pub fn new(
-        scenario: &Scenario,
-        ghosts: &[Arc<Recording>],
-        seed: u64,
-    ) -> Result<Episode, SpawnError> {
+    pub fn new(scenario: &Scenario, ghosts: &[Arc<Recording>], seed: u64) -> Result<Episode, SpawnError> {
         let map = Arc::new(scenario.map.clone());
-        let mut placed: Vec<(Vec2, f64)> = ghosts
-            .iter()
-            .filter_map(|g| g.frame_at(0).map(|f| (f.pose.position(), g.agent.radius)))
-            .collect();
+        let mut placed: Vec<(Vec2, f64)> =
+            ghosts.iter().filter_map(|g| g.frame_at(0).map(|f| (f.pose.position(), g.agent.radius))).collect();
         let mut live = Vec::new();
         let mut setups = Vec::new();
         for (slot, spec) in scenario.agents.iter().enumerate() {
@@ -127,27 +111,16 @@ impl Episode {
             let goal = goal_for(spec.goal, &map, &mut rng);
             let r = spec.radius;
             let clear = |p: Vec2, placed: &[(Vec2, f64)]| {
-                map.disc_is_free(p, r)
-                    && placed
-                        .iter()
-                        .all(|&(q, rq)| q.distance(p) >= r + rq + SPAWN_GAP)
+                map.disc_is_free(p, r) && placed.iter().all(|&(q, rq)| q.distance(p) >= r + rq + SPAWN_GAP)
             };
             let pose = match &spec.spawn {
                 Spawn::At(pose) => {
                     if !clear(pose.position(), &placed) {
-                        return Err(SpawnError::Overlap {
-                            agent: spec.name.clone(),
-                            x: pose.x,
-                            y: pose.y,
-                        });
+                        return Err(SpawnError::Overlap { agent: spec.name.clone(), x: pose.x, y: pose.y });
                     }
                     *pose
                 }
-                Spawn::Region {
-                    area,
-                    heading,
-                    room,
-                } => {
+                Spawn::Region { area, heading, room } => {
                     let mut found = None;
                     for _ in 0..SPAWN_TRIES {
                         let x = rng.range(area.min.x + r, (area.max.x - r).max(area.min.x + r));
@@ -160,9 +133,7 @@ impl Episode {
                     }
                     found.ok_or_else(|| SpawnError::NoRoom {
                         agent: spec.name.clone(),
-                        place: room
-                            .as_ref()
-                            .map_or_else(|| "its region".to_string(), |n| format!("room `{n}`")),
+                        place: room.as_ref().map_or_else(|| "its region".to_string(), |n| format!("room `{n}`")),
                         tries: SPAWN_TRIES,
                     })?
                 }
@@ -204,15 +175,8 @@ impl Episode {
                 fuel: Vec::new(),
                 debug: Vec::new(),
             };
-            let body = Body {
-                id: 0,
-                role: Role::Live { slot },
-                pose,
-                radius: r,
-                goal,
-                last_action: None,
-                present: true,
-            };
+            let body =
+                Body { id: 0, role: Role::Live { slot }, pose, radius: r, goal, last_action: None, present: true };
             live.push((agent, body));
         }
         let world = World::new(map, live, ghosts.to_vec());
@@ -221,21 +185,14 @@ impl Episode {
             end_on_collision: scenario.end_on_collision,
             time_limit: scenario.time_limit,
             goals_visible: scenario.goals_visible,
+            observe_limit: scenario.observe_limit,
         };
-        Ok(Episode {
-            world,
-            config,
-            setups,
-            scenario: scenario.name.clone(),
-            seed,
-            events: Vec::new(),
-        })
+        Ok(Episode { world, config, setups, scenario: scenario.name.clone(), seed, events: Vec::new() })
     }
 
     /// True once every live agent has finished or time is up.
     pub fn is_done(&self) -> bool {
-        self.world.live.iter().all(|a| a.outcome.is_some())
-            || self.world.tick >= self.config.time_limit
+        self.world.live.iter().all(|a| a.outcome.is_some()) || self.world.tick >= self.config.time_limit
     }
 
     /// Calls `init` on every controller; a failing init faults that agent at tick 0.
@@ -243,10 +200,7 @@ impl Episode {
         for (slot, c) in controllers.iter_mut().enumerate() {
             let result = c.init(&self.setups[slot].config);
             if let Err(fault) = result {
-                let fault = AgentFault {
-                    kind: FaultKind::Init,
-                    message: fault.message,
-                };
+                let fault = AgentFault { kind: FaultKind::Init, message: fault.message };
                 self.fault(slot, fault);
             }
         }
@@ -259,17 +213,8 @@ impl Episode {
         if agent.outcome.is_some() {
             return;
         }
-        self.events.push(Event::Fault {
-            tick,
-            agent: agent.id,
-            kind: fault.kind,
-            message: fault.message.clone(),
-        });
-        self.events.push(Event::Finished {
-            tick,
-            agent: agent.id,
-            outcome: Outcome::Fault,
-        });
+        self.events.push(Event::Fault { tick, agent: agent.id, kind: fault.kind, message: fault.message.clone() });
+        self.events.push(Event::Finished { tick, agent: agent.id, outcome: Outcome::Fault });
         agent.outcome = Some(Outcome::Fault);
         agent.end_tick = Some(tick);
         agent.fault = Some(fault);
@@ -288,11 +233,7 @@ impl Episode {
                 if !self.world.is_running(slot) {
                     return None;
                 }
-                let k = if self.setups[slot].human {
-                    keys(slot)
-                } else {
-                    Vec::new()
-                };
+                let k = if self.setups[slot].human { keys(slot) } else { Vec::new() };
                 let obs = self.world.observe(slot, &self.config, k);
                 Some(controllers[slot].act(&obs))
             })

@@ -25,13 +25,8 @@ pub enum GoalKind {
 
 impl GoalKind {
     /// The goals a player can be handed at random, as in the paper's game.
-    pub const SOCIAL: [GoalKind; 5] = [
-        GoalKind::BlueGem,
-        GoalKind::GreenGem,
-        GoalKind::RedGem,
-        GoalKind::Isolate,
-        GoalKind::Socialize,
-    ];
+    pub const SOCIAL: [GoalKind; 5] =
+        [GoalKind::BlueGem, GoalKind::GreenGem, GoalKind::RedGem, GoalKind::Isolate, GoalKind::Socialize];
 
     /// Kebab-case name, as in scenario files.
     pub fn name(self) -> &'static str {
@@ -47,10 +42,7 @@ impl GoalKind {
 
     /// Parses a kebab-case goal name.
     pub fn from_name(name: &str) -> Option<GoalKind> {
-        GoalKind::SOCIAL
-            .into_iter()
-            .chain([GoalKind::Point])
-            .find(|g| g.name() == name)
+        GoalKind::SOCIAL.into_iter().chain([GoalKind::Point]).find(|g| g.name() == name)
     }
 
     /// The gem colour this goal is about, if it is a gem goal.
@@ -134,27 +126,14 @@ impl GoalTracker {
     /// Starts tracking a goal for an agent at `position`.
     pub fn new(goal: &Goal, position: Vec2) -> Self {
         let start_distance = goal.target.map_or(0.0, |t| t.distance(position));
-        Self {
-            held: 0,
-            start_distance,
-        }
+        Self { held: 0, start_distance }
     }
 
     /// Updates the tracker after a tick and reports whether the goal is now reached.
-    pub fn update(
-        &mut self,
-        goal: &Goal,
-        rules: &GoalRules,
-        position: Vec2,
-        around: Surroundings,
-    ) -> bool {
+    pub fn update(&mut self, goal: &Goal, rules: &GoalRules, position: Vec2, around: Surroundings) -> bool {
         match goal.kind {
             GoalKind::Isolate => {
-                self.held = if around.nearest >= rules.isolate_distance {
-                    self.held + 1
-                } else {
-                    0
-                };
+                self.held = if around.nearest >= rules.isolate_distance { self.held + 1 } else { 0 };
                 self.held >= rules.isolate_hold
             }
             GoalKind::Socialize => {
@@ -162,9 +141,7 @@ impl GoalTracker {
                 self.held = if close { self.held + 1 } else { 0 };
                 self.held >= rules.socialize_hold
             }
-            _ => goal
-                .target
-                .is_some_and(|t| t.distance(position) <= rules.reach_distance),
+            _ => goal.target.is_some_and(|t| t.distance(position) <= rules.reach_distance),
         }
     }
 
@@ -190,25 +167,13 @@ mod tests {
     use super::*;
 
     fn check_hold(kind: GoalKind, frames: &[(f64, bool)], expect: &[bool]) {
-        let rules = GoalRules {
-            isolate_hold: 3,
-            socialize_hold: 3,
-            ..GoalRules::default()
-        };
+        let rules = GoalRules { isolate_hold: 3, socialize_hold: 3, ..GoalRules::default() };
         let goal = Goal { kind, target: None };
         let mut t = GoalTracker::new(&goal, Vec2::default());
         let got: Vec<bool> = frames
             .iter()
             .map(|&(nearest, in_contact)| {
-                t.update(
-                    &goal,
-                    &rules,
-                    Vec2::default(),
-                    Surroundings {
-                        nearest,
-                        in_contact,
-                    },
-                )
+                t.update(&goal, &rules, Vec2::default(), Surroundings { nearest, in_contact })
             })
             .collect();
         assert_eq!(got, expect, "{kind} over {frames:?}");
@@ -218,14 +183,7 @@ mod tests {
     fn isolate_needs_an_unbroken_hold() {
         check_hold(
             GoalKind::Isolate,
-            &[
-                (200.0, false),
-                (200.0, false),
-                (100.0, false),
-                (200.0, false),
-                (200.0, false),
-                (f64::INFINITY, false),
-            ],
+            &[(200.0, false), (200.0, false), (100.0, false), (200.0, false), (200.0, false), (f64::INFINITY, false)],
             &[false, false, false, false, false, true],
         );
     }
@@ -234,39 +192,22 @@ mod tests {
     fn socialize_resets_on_contact() {
         check_hold(
             GoalKind::Socialize,
-            &[
-                (30.0, false),
-                (30.0, false),
-                (18.0, true),
-                (30.0, false),
-                (30.0, false),
-                (40.0, false),
-            ],
+            &[(30.0, false), (30.0, false), (18.0, true), (30.0, false), (30.0, false), (40.0, false)],
             &[false, false, false, false, false, true],
         );
     }
 
     #[test]
     fn socialize_alone_never_succeeds() {
-        check_hold(
-            GoalKind::Socialize,
-            &[(f64::INFINITY, false); 5],
-            &[false; 5],
-        );
+        check_hold(GoalKind::Socialize, &[(f64::INFINITY, false); 5], &[false; 5]);
     }
 
     #[test]
     fn gem_reached_within_reach_distance() {
         let rules = GoalRules::default();
-        let goal = Goal {
-            kind: GoalKind::RedGem,
-            target: Some(Vec2::new(100.0, 100.0)),
-        };
+        let goal = Goal { kind: GoalKind::RedGem, target: Some(Vec2::new(100.0, 100.0)) };
         let mut t = GoalTracker::new(&goal, Vec2::new(0.0, 100.0));
-        let alone = Surroundings {
-            nearest: f64::INFINITY,
-            in_contact: false,
-        };
+        let alone = Surroundings { nearest: f64::INFINITY, in_contact: false };
         assert!(!t.update(&goal, &rules, Vec2::new(80.0, 100.0), alone));
         assert!(t.update(&goal, &rules, Vec2::new(86.0, 100.0), alone));
         assert!((t.progress(&goal, &rules, Vec2::new(42.5, 100.0)) - 0.5).abs() < 1e-12);

@@ -19,10 +19,7 @@ pub struct Rect {
 impl Rect {
     /// Builds a rectangle from its corner and size.
     pub fn from_xywh(x: f64, y: f64, w: f64, h: f64) -> Self {
-        Self {
-            min: Vec2::new(x, y),
-            max: Vec2::new(x + w, y + h),
-        }
+        Self { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) }
     }
 
     /// Width.
@@ -37,10 +34,7 @@ impl Rect {
 
     /// Centre point.
     pub fn center(&self) -> Vec2 {
-        Vec2::new(
-            (self.min.x + self.max.x) * 0.5,
-            (self.min.y + self.max.y) * 0.5,
-        )
+        Vec2::new((self.min.x + self.max.x) * 0.5, (self.min.y + self.max.y) * 0.5)
     }
 
     /// True when `p` lies inside or on the border.
@@ -57,18 +51,12 @@ impl Rect {
 
     /// The rectangle grown by `r` on every side.
     pub fn inflated(&self, r: f64) -> Rect {
-        Rect {
-            min: Vec2::new(self.min.x - r, self.min.y - r),
-            max: Vec2::new(self.max.x + r, self.max.y + r),
-        }
+        Rect { min: Vec2::new(self.min.x - r, self.min.y - r), max: Vec2::new(self.max.x + r, self.max.y + r) }
     }
 
     /// True when the two rectangles overlap (touching counts).
     pub fn overlaps(&self, o: &Rect) -> bool {
-        self.min.x <= o.max.x
-            && o.min.x <= self.max.x
-            && self.min.y <= o.max.y
-            && o.min.y <= self.max.y
+        self.min.x <= o.max.x && o.min.x <= self.max.x && self.min.y <= o.max.y && o.min.y <= self.max.y
     }
 }
 
@@ -149,13 +137,7 @@ pub struct Motion {
 
 impl Map {
     /// Builds a map; the world bounds become four solid slabs around `[0, width] x [0, height]`.
-    pub fn new(
-        width: f64,
-        height: f64,
-        walls: Vec<Rect>,
-        gems: Vec<Gem>,
-        rooms: Vec<Room>,
-    ) -> Self {
+    pub fn new(width: f64, height: f64, walls: Vec<Rect>, gems: Vec<Gem>, rooms: Vec<Room>) -> Self {
         let t = BOUND_THICKNESS;
         let mut solids = walls.clone();
         solids.extend([
@@ -164,14 +146,7 @@ impl Map {
             Rect::from_xywh(-t, 0.0, t, height),
             Rect::from_xywh(width, 0.0, t, height),
         ]);
-        Self {
-            width,
-            height,
-            walls,
-            gems,
-            rooms,
-            solids,
-        }
+        Self { width, height, walls, gems, rooms, solids }
     }
 
     /// The world's bounds as a rectangle.
@@ -196,10 +171,7 @@ impl Map {
 
     /// Distance from `p` to the nearest wall or bound.
     pub fn wall_distance(&self, p: Vec2) -> f64 {
-        self.solids
-            .iter()
-            .map(|w| w.distance_to(p))
-            .fold(f64::INFINITY, f64::min)
+        self.solids.iter().map(|w| w.distance_to(p)).fold(f64::INFINITY, f64::min)
     }
 
     /// True when a disc of radius `r` at `p` overlaps no wall and lies inside the bounds.
@@ -230,22 +202,11 @@ impl Map {
                     pos = pos + rest * toi;
                     let left = rest * (1.0 - toi);
                     let into = left.dot(normal);
-                    rest = if into > 0.0 {
-                        left - normal * into
-                    } else {
-                        left
-                    };
+                    rest = if into > 0.0 { left - normal * into } else { left };
                 }
             }
         }
-        if self.disc_is_free(pos, r) {
-            Motion { end: pos, blocked }
-        } else {
-            Motion {
-                end: start,
-                blocked: true,
-            }
-        }
+        if self.disc_is_free(pos, r) { Motion { end: pos, blocked } } else { Motion { end: start, blocked: true } }
     }
 
     /// Earliest wall contact along `delta` as (fraction of delta, unit normal pointing into the wall).
@@ -272,24 +233,14 @@ impl Map {
             let c = wall.center();
             let cuboid = Cuboid::new(Vector::new(wall.width() * 0.5, wall.height() * 0.5));
             let wall_pose = PPose::translation(c.x, c.y);
-            let Ok(Some(hit)) = query::cast_shapes(
-                &ball_pose,
-                vel,
-                &ball,
-                &wall_pose,
-                Vector::new(0.0, 0.0),
-                &cuboid,
-                options,
-            ) else {
+            let Ok(Some(hit)) =
+                query::cast_shapes(&ball_pose, vel, &ball, &wall_pose, Vector::new(0.0, 0.0), &cuboid, options)
+            else {
                 continue;
             };
             // normal1 is the ball's outward normal at impact, in the ball's (translated) frame.
             let n = Vec2::new(hit.normal1.x, hit.normal1.y);
-            let n = if n.length() > 0.0 {
-                n * (1.0 / n.length())
-            } else {
-                self.push_normal(wall, pos)
-            };
+            let n = if n.length() > 0.0 { n * (1.0 / n.length()) } else { self.push_normal(wall, pos) };
             if n.dot(delta) <= 0.0 {
                 // Already touching but moving away: this wall does not block.
                 continue;
@@ -304,16 +255,9 @@ impl Map {
 
     /// Direction from `pos` towards the nearest point of `wall`, for degenerate contacts.
     fn push_normal(&self, wall: &Rect, pos: Vec2) -> Vec2 {
-        let q = Vec2::new(
-            pos.x.clamp(wall.min.x, wall.max.x),
-            pos.y.clamp(wall.min.y, wall.max.y),
-        );
+        let q = Vec2::new(pos.x.clamp(wall.min.x, wall.max.x), pos.y.clamp(wall.min.y, wall.max.y));
         let d = q - pos;
-        if d.length() > 0.0 {
-            d * (1.0 / d.length())
-        } else {
-            Vec2::new(0.0, 0.0)
-        }
+        if d.length() > 0.0 { d * (1.0 / d.length()) } else { Vec2::new(0.0, 0.0) }
     }
 }
 
@@ -332,30 +276,21 @@ mod tests {
         let moved = m.move_disc(Vec2::new(85.0, 300.0), 10.0, Vec2::new(10.0, 10.0));
         assert!(moved.blocked);
         assert!((moved.end.x - 90.0).abs() < 1e-3, "{moved:?}");
-        assert!(
-            (moved.end.y - 310.0).abs() < 1e-3,
-            "slides along the wall: {moved:?}"
-        );
+        assert!((moved.end.y - 310.0).abs() < 1e-3, "slides along the wall: {moved:?}");
     }
 
     #[test]
     fn bounds_block() {
         let m = map_with(vec![]);
         let moved = m.move_disc(Vec2::new(11.0, 300.0), 10.0, Vec2::new(-5.0, 0.0));
-        assert!(
-            moved.blocked && (moved.end.x - 10.0).abs() < 1e-3,
-            "{moved:?}"
-        );
+        assert!(moved.blocked && (moved.end.x - 10.0).abs() < 1e-3, "{moved:?}");
     }
 
     #[test]
     fn touching_wall_can_leave() {
         let m = map_with(vec![Rect::from_xywh(100.0, 0.0, 20.0, 600.0)]);
         let moved = m.move_disc(Vec2::new(90.0, 300.0), 10.0, Vec2::new(-2.0, 0.0));
-        assert!(
-            !moved.blocked && (moved.end.x - 88.0).abs() < 1e-9,
-            "{moved:?}"
-        );
+        assert!(!moved.blocked && (moved.end.x - 88.0).abs() < 1e-9, "{moved:?}");
     }
 
     #[test]

@@ -84,19 +84,11 @@ pub fn collect(world: &World) -> Vec<AgentMetrics> {
                 time_to_goal: (outcome == Outcome::Success).then_some(end as f64 * DT),
                 time: s.ticks as f64 * DT,
                 path_length: s.path_length,
-                collisions: Collisions {
-                    wall: s.wall_contacts,
-                    agent: s.agent_contacts,
-                    ghost: s.ghost_contacts,
-                },
+                collisions: Collisions { wall: s.wall_contacts, agent: s.agent_contacts, ghost: s.ghost_contacts },
                 min_distance: s.min_distance.is_finite().then_some(s.min_distance),
                 personal_space_time: s.personal_space_ticks as f64 * DT,
                 faults: u32::from(a.fault.is_some()),
-                fault: a.fault.as_ref().map(|f| FaultSummary {
-                    kind: f.kind,
-                    tick: end,
-                    message: f.message.clone(),
-                }),
+                fault: a.fault.as_ref().map(|f| FaultSummary { kind: f.kind, tick: end, message: f.message.clone() }),
             }
         })
         .collect()
@@ -146,15 +138,9 @@ pub fn summarize(episodes: &[Vec<AgentMetrics>]) -> Vec<AgentSummary> {
     names
         .into_iter()
         .map(|(name, kind)| {
-            let rows: Vec<&AgentMetrics> = episodes
-                .iter()
-                .flatten()
-                .filter(|m| m.agent == name)
-                .collect();
+            let rows: Vec<&AgentMetrics> = episodes.iter().flatten().filter(|m| m.agent == name).collect();
             let n = rows.len();
-            let rate = |f: &dyn Fn(&AgentMetrics) -> bool| {
-                proportion_ci(rows.iter().filter(|m| f(m)).count(), n)
-            };
+            let rate = |f: &dyn Fn(&AgentMetrics) -> bool| proportion_ci(rows.iter().filter(|m| f(m)).count(), n);
             let mean = |f: &dyn Fn(&AgentMetrics) -> Option<f64>| {
                 mean_ci(&rows.iter().filter_map(|m| f(m)).collect::<Vec<f64>>())
             };

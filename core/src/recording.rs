@@ -134,24 +134,14 @@ impl Recording {
             file: file.to_string(),
             line: e.line(),
             column: e.column(),
-            message: e
-                .to_string()
-                .split(" at line")
-                .next()
-                .unwrap_or_default()
-                .to_string(),
+            message: e.to_string().split(" at line").next().unwrap_or_default().to_string(),
         };
         let header: Header = serde_json::from_str(text).map_err(syntax)?;
-        let version_err = |message: String| RecordingError::Version {
-            file: file.to_string(),
-            message,
-        };
+        let version_err = |message: String| RecordingError::Version { file: file.to_string(), message };
         match header.format.as_deref() {
             Some(RECORDING_FORMAT) => {}
             Some(other) => {
-                return Err(version_err(format!(
-                    "not a recording (format is `{other}`)"
-                )));
+                return Err(version_err(format!("not a recording (format is `{other}`)")));
             }
             None => return Err(version_err("not a recording (no `format` field)".into())),
         }
@@ -165,12 +155,11 @@ impl Recording {
             None => return Err(version_err("no `version` field".into())),
         }
         let rec: Recording = serde_json::from_str(text).map_err(syntax)?;
-        rec.validate()
-            .map_err(|(frame, message)| RecordingError::Content {
-                file: file.to_string(),
-                frame,
-                message,
-            })?;
+        rec.validate().map_err(|(frame, message)| RecordingError::Content {
+            file: file.to_string(),
+            frame,
+            message,
+        })?;
         Ok(rec)
     }
 
@@ -179,24 +168,12 @@ impl Recording {
             return Err((0, "a recording needs at least one frame".into()));
         }
         if !(self.agent.radius.is_finite() && self.agent.radius > 0.0) {
-            return Err((
-                0,
-                format!(
-                    "agent radius {} is not a positive number",
-                    self.agent.radius
-                ),
-            ));
+            return Err((0, format!("agent radius {} is not a positive number", self.agent.radius)));
         }
         let last = self.frames.len() - 1;
         for (k, f) in self.frames.iter().enumerate() {
             if !f.pose.is_finite() || !(-180.0..180.0).contains(&f.pose.theta) {
-                return Err((
-                    k,
-                    format!(
-                        "pose {:?} is not finite or its heading is outside [-180, 180)",
-                        f.pose
-                    ),
-                ));
+                return Err((k, format!("pose {:?} is not finite or its heading is outside [-180, 180)", f.pose)));
             }
             match f.action {
                 Some(a) => {
@@ -213,10 +190,7 @@ impl Recording {
         }
         let acts = self.frames.len() - 1;
         if !self.fuel.is_empty() && self.fuel.len() != acts {
-            return Err((
-                0,
-                format!("{} fuel entries for {acts} actions", self.fuel.len()),
-            ));
+            return Err((0, format!("{} fuel entries for {acts} actions", self.fuel.len())));
         }
         Ok(())
     }
@@ -228,18 +202,13 @@ impl Recording {
         let mut pose = self.frames[0].pose;
         for (k, pair) in self.frames.windows(2).enumerate() {
             let Some(action) = pair[0].action else { break };
-            pose =
-                crate::world::advance(map, pose, self.agent.radius, action, self.agent.kinematics)
-                    .0;
+            pose = crate::world::advance(map, pose, self.agent.radius, action, self.agent.kinematics).0;
             let want = pair[1].pose;
             if pose.x.to_bits() != want.x.to_bits()
                 || pose.y.to_bits() != want.y.to_bits()
                 || pose.theta.to_bits() != want.theta.to_bits()
             {
-                return Err((
-                    k + 1,
-                    format!("replayed pose {pose:?} differs from recorded {want:?}"),
-                ));
+                return Err((k + 1, format!("replayed pose {pose:?} differs from recorded {want:?}")));
             }
         }
         Ok(())
@@ -296,11 +265,7 @@ impl<'de> Deserialize<'de> for Frame {
                     v[n] = x;
                     n += 1;
                 }
-                let pose = Pose {
-                    x: v[0],
-                    y: v[1],
-                    theta: v[2],
-                };
+                let pose = Pose { x: v[0], y: v[1], theta: v[2] };
                 let action = match n {
                     3 => None,
                     4 => Some(Action::Grid(match v[3] {
@@ -309,16 +274,10 @@ impl<'de> Deserialize<'de> for Frame {
                         2.0 => GridMove::Left,
                         3.0 => GridMove::Right,
                         _ => {
-                            return Err(de::Error::custom(format!(
-                                "grid move code {} is not 0-3",
-                                v[3]
-                            )));
+                            return Err(de::Error::custom(format!("grid move code {} is not 0-3", v[3])));
                         }
                     })),
-                    5 => Some(Action::Unicycle {
-                        v_p: v[3],
-                        v_r: v[4],
-                    }),
+                    5 => Some(Action::Unicycle { v_p: v[3], v_r: v[4] }),
                     _ => return Err(de::Error::invalid_length(n, &self)),
                 };
                 Ok(Frame { pose, action })

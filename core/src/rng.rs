@@ -27,9 +27,7 @@ pub fn derive_seed(master: u64, path: &[u64]) -> u64 {
 
 /// Hashes a string into a seed component (FNV-1a), for deriving seeds from names.
 pub fn hash_str(s: &str) -> u64 {
-    s.bytes().fold(0xCBF2_9CE4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3)
-    })
+    s.bytes().fold(0xCBF2_9CE4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3))
 }
 
 /// xoshiro256** generator.
@@ -42,14 +40,7 @@ impl Rng {
     /// Seeds the generator.
     pub fn new(seed: u64) -> Self {
         let mut st = seed;
-        Self {
-            s: [
-                splitmix64(&mut st),
-                splitmix64(&mut st),
-                splitmix64(&mut st),
-                splitmix64(&mut st),
-            ],
-        }
+        Self { s: [splitmix64(&mut st), splitmix64(&mut st), splitmix64(&mut st), splitmix64(&mut st)] }
     }
 
     /// Next 64 random bits.

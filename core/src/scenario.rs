@@ -32,12 +32,7 @@ fn error_at(file: &str, src: &str, span: Option<Range<usize>>, message: String) 
     let before = &src[..offset];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    ScenarioError {
-        file: file.to_string(),
-        line,
-        column,
-        message,
-    }
+    ScenarioError { file: file.to_string(), line, column, message }
 }
 
 fn toml_error(file: &str, src: &str, e: toml::de::Error) -> ScenarioError {
@@ -48,11 +43,7 @@ fn toml_error(file: &str, src: &str, e: toml::de::Error) -> ScenarioError {
         let line_start = src[..start].rfind('\n').map_or(0, |i| i + 1);
         let (key, _) = src[line_start..start].split_once('=')?;
         let key = key.trim();
-        (!key.is_empty()
-            && key
-                .chars()
-                .all(|c| c.is_alphanumeric() || c == '_' || c == '.'))
-        .then(|| key.to_string())
+        (!key.is_empty() && key.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '.')).then(|| key.to_string())
     });
     let message = match key {
         Some(k) if !message.contains(&format!("`{k}`")) => format!("{k}: {message}"),
@@ -139,6 +130,8 @@ pub struct Scenario {
     pub end_on_collision: bool,
     /// Observations reveal other agents' goals.
     pub goals_visible: bool,
+    /// Observations list at most this many other agents, nearest first.
+    pub observe_limit: usize,
     /// Goal thresholds.
     pub rules: GoalRules,
     /// Name of the room of ghosts replayed by default, if any.
@@ -221,8 +214,7 @@ impl<'de> Deserialize<'de> for RawMapRef {
                 Ok(RawMapRef::Name(v.to_string()))
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(self, m: A) -> Result<RawMapRef, A::Error> {
-                RawMap::deserialize(serde::de::value::MapAccessDeserializer::new(m))
-                    .map(RawMapRef::Inline)
+                RawMap::deserialize(serde::de::value::MapAccessDeserializer::new(m)).map(RawMapRef::Inline)
             }
         }
         d.deserialize_any(V)
@@ -285,6 +277,8 @@ struct RawScenario {
     end_on_collision: bool,
     #[serde(default = "default_true")]
     goals_visible: bool,
+    #[serde(default = "default_observe_limit")]
+    observe_limit: usize,
     #[serde(default)]
     rules: RawRules,
     ghosts: Option<String>,
@@ -294,6 +288,13 @@ struct RawScenario {
 
 fn default_time_limit() -> Spanned<f64> {
     Spanned::new(0..0, 60.0)
+}
+
+/// Default number of others in an observation: enough for the predictor's 11 neighbours and more.
+pub const DEFAULT_OBSERVE_LIMIT: usize = 32;
+
+fn default_observe_limit() -> usize {
+    DEFAULT_OBSERVE_LIMIT
 }
 
 fn default_true() -> bool {
@@ -314,13 +315,7 @@ pub fn parse_map(src: &str, file: &str) -> Result<Map, ScenarioError> {
 fn build_map(raw: RawMap, src: &str, file: &str) -> Result<Map, ScenarioError> {
     let err = |span: Range<usize>, m: String| error_at(file, src, Some(span), m);
     if !(raw.width > 0.0 && raw.height > 0.0 && raw.width.is_finite() && raw.height.is_finite()) {
-        return Err(err(
-            0..0,
-            format!(
-                "map: width and height must be positive, got {} x {}",
-                raw.width, raw.height
-            ),
-        ));
+        return Err(err(0..0, format!("map: width and height must be positive, got {} x {}", raw.width, raw.height)));
     }
     let bounds = Rect::from_xywh(0.0, 0.0, raw.width, raw.height);
     let mut walls = Vec::new();
@@ -329,21 +324,11 @@ fn build_map(raw: RawMap, src: &str, file: &str) -> Result<Map, ScenarioError> {
         if !(r.width() > 0.0 && r.height() > 0.0) {
             return Err(err(
                 w.span(),
-                format!(
-                    "walls[{i}]: size must be positive, got {} x {}",
-                    r.width(),
-                    r.height()
-                ),
+                format!("walls[{i}]: size must be positive, got {} x {}", r.width(), r.height()),
             ));
         }
         if !bounds.overlaps(&r) {
-            return Err(err(
-                w.span(),
-                format!(
-                    "walls[{i}]: lies outside the {} x {} world",
-                    raw.width, raw.height
-                ),
-            ));
+            return Err(err(w.span(), format!("walls[{i}]: lies outside the {} x {} world", raw.width, raw.height)));
         }
         walls.push(r);
     }
@@ -352,49 +337,27 @@ fn build_map(raw: RawMap, src: &str, file: &str) -> Result<Map, ScenarioError> {
         let gem = g.get_ref();
         let p = Vec2::new(gem.at[0], gem.at[1]);
         if gems.iter().any(|o| o.color == gem.color) {
-            return Err(err(
-                g.span(),
-                format!("gems[{i}]: a second {} gem", gem.color.name()),
-            ));
+            return Err(err(g.span(), format!("gems[{i}]: a second {} gem", gem.color.name())));
         }
         if !bounds.contains(p) || walls.iter().any(|w| w.contains(p)) {
-            return Err(err(
-                g.span(),
-                format!(
-                    "gems[{i}]: ({}, {}) is outside the world or inside a wall",
-                    p.x, p.y
-                ),
-            ));
+            return Err(err(g.span(), format!("gems[{i}]: ({}, {}) is outside the world or inside a wall", p.x, p.y)));
         }
-        gems.push(Gem {
-            color: gem.color,
-            position: p,
-            radius: gem.radius,
-        });
+        gems.push(Gem { color: gem.color, position: p, radius: gem.radius });
     }
     let mut rooms: Vec<Room> = Vec::new();
     for (i, r) in raw.rooms.iter().enumerate() {
         let room = r.get_ref();
         let area = Rect::from_xywh(room.x, room.y, room.w, room.h);
         if rooms.iter().any(|o| o.name == room.name) {
-            return Err(err(
-                r.span(),
-                format!("rooms[{i}]: a second room named `{}`", room.name),
-            ));
+            return Err(err(r.span(), format!("rooms[{i}]: a second room named `{}`", room.name)));
         }
         if !(area.width() > 0.0 && area.height() > 0.0 && bounds.overlaps(&area)) {
             return Err(err(
                 r.span(),
-                format!(
-                    "rooms[{i}]: `{}` must have a positive size inside the world",
-                    room.name
-                ),
+                format!("rooms[{i}]: `{}` must have a positive size inside the world", room.name),
             ));
         }
-        rooms.push(Room {
-            name: room.name.clone(),
-            area,
-        });
+        rooms.push(Room { name: room.name.clone(), area });
     }
     Ok(Map::new(raw.width, raw.height, walls, gems, rooms))
 }
@@ -410,14 +373,11 @@ pub fn parse_scenario(
     let map_span = raw.map.span();
     let (map_name, map) = match raw.map.into_inner() {
         RawMapRef::Name(name) => {
-            let (map_file, text) = load_map(&name)
-                .ok_or_else(|| err(map_span.clone(), format!("map: no map named `{name}`")))?;
+            let (map_file, text) =
+                load_map(&name).ok_or_else(|| err(map_span.clone(), format!("map: no map named `{name}`")))?;
             (name, parse_map(&text, &map_file)?)
         }
-        RawMapRef::Inline(m) => (
-            m.name.clone().unwrap_or_else(|| raw.name.clone()),
-            build_map(m, src, file)?,
-        ),
+        RawMapRef::Inline(m) => (m.name.clone().unwrap_or_else(|| raw.name.clone()), build_map(m, src, file)?),
     };
     let limit = *raw.time_limit.get_ref();
     if !(limit > 0.0 && limit.is_finite()) {
@@ -431,13 +391,9 @@ pub fn parse_scenario(
     let rules = GoalRules {
         reach_distance: r.reach_distance.unwrap_or(d.reach_distance),
         isolate_distance: r.isolate_distance.unwrap_or(d.isolate_distance),
-        isolate_hold: r
-            .isolate_hold
-            .map_or(d.isolate_hold, |s| seconds_to_ticks(s) as u32),
+        isolate_hold: r.isolate_hold.map_or(d.isolate_hold, |s| seconds_to_ticks(s) as u32),
         socialize_distance: r.socialize_distance.unwrap_or(d.socialize_distance),
-        socialize_hold: r
-            .socialize_hold
-            .map_or(d.socialize_hold, |s| seconds_to_ticks(s) as u32),
+        socialize_hold: r.socialize_hold.map_or(d.socialize_hold, |s| seconds_to_ticks(s) as u32),
         personal_space: r.personal_space.unwrap_or(d.personal_space),
     };
     let mut agents: Vec<AgentSpec> = Vec::new();
@@ -463,20 +419,13 @@ pub fn parse_scenario(
             {
                 return Err(err(
                     a.goal.span(),
-                    format!(
-                        "{}: map `{map_name}` has no {} gem",
-                        field("goal"),
-                        color.name()
-                    ),
+                    format!("{}: map `{map_name}` has no {} gem", field("goal"), color.name()),
                 ));
             }
             let target = match (kind, a.target) {
                 (GoalKind::Point, Some([x, y])) => Some(Vec2::new(x, y)),
                 (GoalKind::Point, None) => {
-                    return Err(err(
-                        a.goal.span(),
-                        format!("{}: a point goal needs `target = [x, y]`", field("goal")),
-                    ));
+                    return Err(err(a.goal.span(), format!("{}: a point goal needs `target = [x, y]`", field("goal"))));
                 }
                 _ => None,
             };
@@ -485,30 +434,15 @@ pub fn parse_scenario(
         let radius = a.radius.as_ref().map_or(DEFAULT_RADIUS, |r| *r.get_ref());
         if !(radius > 0.0 && radius < 100.0) {
             let s = a.radius.as_ref().map_or(span.clone(), |r| r.span());
-            return Err(err(
-                s,
-                format!(
-                    "{}: must be in (0, 100) pixels, got {radius}",
-                    field("radius")
-                ),
-            ));
+            return Err(err(s, format!("{}: must be in (0, 100) pixels, got {radius}", field("radius"))));
         }
-        let kinematics = match a
-            .kinematics
-            .as_ref()
-            .map(|k| (k.get_ref().as_str(), k.span()))
-        {
+        let kinematics = match a.kinematics.as_ref().map(|k| (k.get_ref().as_str(), k.span())) {
             None | Some(("unicycle", _)) => Kinematics::Unicycle,
-            Some(("grid", _)) => Kinematics::Grid {
-                step: a.grid_step.unwrap_or(1.0),
-            },
+            Some(("grid", _)) => Kinematics::Grid { step: a.grid_step.unwrap_or(1.0) },
             Some((other, s)) => {
                 return Err(err(
                     s,
-                    format!(
-                        "{}: unknown kinematics `{other}`, expected unicycle or grid",
-                        field("kinematics")
-                    ),
+                    format!("{}: unknown kinematics `{other}`, expected unicycle or grid", field("kinematics")),
                 ));
             }
         };
@@ -540,24 +474,13 @@ pub fn parse_scenario(
                         ),
                     )
                 })?;
-                Spawn::Region {
-                    area,
-                    heading: sp.heading,
-                    room: Some(room.clone()),
-                }
+                Spawn::Region { area, heading: sp.heading, room: Some(room.clone()) }
             }
-            (None, None, Some(r)) => Spawn::Region {
-                area: r.rect(),
-                heading: sp.heading,
-                room: None,
-            },
+            (None, None, Some(r)) => Spawn::Region { area: r.rect(), heading: sp.heading, room: None },
             _ => {
                 return Err(err(
                     spawn_span,
-                    format!(
-                        "{}: give exactly one of `at`, `room` or `region`",
-                        field("spawn")
-                    ),
+                    format!("{}: give exactly one of `at`, `room` or `region`", field("spawn")),
                 ));
             }
         };
@@ -577,26 +500,13 @@ pub fn parse_scenario(
         let count = a.count.as_ref().map_or(1, |c| *c.get_ref());
         if count == 0 || count > 10_000 {
             let s = a.count.as_ref().map_or(span.clone(), |c| c.span());
-            return Err(err(
-                s,
-                format!(
-                    "{}: must be between 1 and 10000, got {count}",
-                    field("count")
-                ),
-            ));
+            return Err(err(s, format!("{}: must be between 1 and 10000, got {count}", field("count"))));
         }
         let base = a.name.clone().unwrap_or_else(|| format!("{}-{i}", a.kind));
         for k in 0..count {
-            let name = if count == 1 {
-                base.clone()
-            } else {
-                format!("{base}-{}", k + 1)
-            };
+            let name = if count == 1 { base.clone() } else { format!("{base}-{}", k + 1) };
             if agents.iter().any(|o| o.name == name) {
-                return Err(err(
-                    span.clone(),
-                    format!("{}: a second agent named `{name}`", field("name")),
-                ));
+                return Err(err(span.clone(), format!("{}: a second agent named `{name}`", field("name"))));
             }
             agents.push(AgentSpec {
                 name,
@@ -607,16 +517,8 @@ pub fn parse_scenario(
                 radius,
                 kinematics,
                 params: params.clone(),
-                assets: a
-                    .assets
-                    .iter()
-                    .map(|(k, v)| (k.clone(), v.clone()))
-                    .collect(),
-                limits: Limits {
-                    init_fuel: a.init_fuel,
-                    act_fuel: a.act_fuel,
-                    memory_mib: a.memory_mib,
-                },
+                assets: a.assets.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
+                limits: Limits { init_fuel: a.init_fuel, act_fuel: a.act_fuel, memory_mib: a.memory_mib },
             });
         }
     }
@@ -628,6 +530,7 @@ pub fn parse_scenario(
         time_limit: seconds_to_ticks(limit),
         end_on_collision: raw.end_on_collision,
         goals_visible: raw.goals_visible,
+        observe_limit: raw.observe_limit,
         rules,
         ghosts: raw.ghosts,
         agents,

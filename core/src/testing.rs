@@ -1,18 +1,12 @@
 //! Native test doubles for the observe/act interface (feature `testing`); the product's agents are WASM.
 
-use crate::agent::{
-    ActOutput, AgentConfig, AgentFault, AgentInfo, Controller, FaultKind, Observation,
-};
+use crate::agent::{ActOutput, AgentConfig, AgentFault, AgentInfo, Controller, FaultKind, Observation};
 use crate::dynamics::{Action, Vec2, wrap_degrees};
 use crate::goal::GoalKind;
 use crate::rng::Rng;
 
 fn info(name: &str) -> AgentInfo {
-    AgentInfo {
-        name: name.into(),
-        version: "test".into(),
-        description: "native test double".into(),
-    }
+    AgentInfo { name: name.into(), version: "test".into(), description: "native test double".into() }
 }
 
 /// Plays a fixed list of actions, then stands still.
@@ -53,15 +47,8 @@ pub fn steer(obs: &Observation, aim: Vec2, speed: f64) -> Action {
     let err = wrap_degrees(want - obs.pose.theta);
     let v_r = err.clamp(-2.0, 2.0);
     // Slow down while facing away, so turns happen in place rather than in wide loops.
-    let v_p = if err.abs() > 60.0 {
-        0.2
-    } else {
-        speed * (1.0 - err.abs() / 90.0)
-    };
-    Action::Unicycle {
-        v_p: v_p.clamp(-2.0, 2.0),
-        v_r,
-    }
+    let v_p = if err.abs() > 60.0 { 0.2 } else { speed * (1.0 - err.abs() / 90.0) };
+    Action::Unicycle { v_p: v_p.clamp(-2.0, 2.0), v_r }
 }
 
 impl Controller for Seek {
@@ -70,12 +57,8 @@ impl Controller for Seek {
     }
     fn act(&mut self, obs: &Observation) -> Result<ActOutput, AgentFault> {
         let p = obs.pose.position();
-        let nearest = obs.others.iter().min_by(|a, b| {
-            a.pose
-                .position()
-                .distance(p)
-                .total_cmp(&b.pose.position().distance(p))
-        });
+        let nearest =
+            obs.others.iter().min_by(|a, b| a.pose.position().distance(p).total_cmp(&b.pose.position().distance(p)));
         let action = match (obs.goal.kind, obs.goal.target, nearest) {
             (GoalKind::Isolate, _, Some(n)) => steer(obs, p + (p - n.pose.position()), 2.0),
             (GoalKind::Socialize, _, Some(n)) if n.pose.position().distance(p) > 35.0 => {
@@ -97,10 +80,7 @@ pub struct Wander {
 
 impl Default for Wander {
     fn default() -> Self {
-        Self {
-            rng: Rng::new(0),
-            turn: 0.0,
-        }
+        Self { rng: Rng::new(0), turn: 0.0 }
     }
 }
 
@@ -113,10 +93,7 @@ impl Controller for Wander {
         if self.rng.below(30) == 0 {
             self.turn = self.rng.range(-2.0, 2.0);
         }
-        Ok(ActOutput::action(Action::Unicycle {
-            v_p: 1.5,
-            v_r: self.turn,
-        }))
+        Ok(ActOutput::action(Action::Unicycle { v_p: 1.5, v_r: self.turn }))
     }
 }
 
@@ -136,14 +113,8 @@ impl Controller for Faulty {
     fn act(&mut self, obs: &Observation) -> Result<ActOutput, AgentFault> {
         match (obs.tick >= self.at, self.nan) {
             (false, _) => Ok(ActOutput::action(Action::Unicycle { v_p: 1.0, v_r: 0.0 })),
-            (true, true) => Ok(ActOutput::action(Action::Unicycle {
-                v_p: f64::NAN,
-                v_r: 0.0,
-            })),
-            (true, false) => Err(AgentFault::new(
-                FaultKind::Trap,
-                "test double trapped on purpose",
-            )),
+            (true, true) => Ok(ActOutput::action(Action::Unicycle { v_p: f64::NAN, v_r: 0.0 })),
+            (true, false) => Err(AgentFault::new(FaultKind::Trap, "test double trapped on purpose")),
         }
     }
 }

@@ -6,8 +6,7 @@
 use std::sync::Arc;
 
 use crate::agent::{
-    ActOutput, AgentFault, FaultKind, KeyEvent, MAX_DEBUG_POINTS, MAX_DEBUG_POLYLINES, Observation,
-    OtherView, Outcome,
+    ActOutput, AgentFault, FaultKind, KeyEvent, MAX_DEBUG_POINTS, MAX_DEBUG_POLYLINES, Observation, OtherView, Outcome,
 };
 use crate::broadphase::Grid;
 use crate::dynamics::{Action, Kinematics, Pose, free_motion, validate_action};
@@ -26,6 +25,8 @@ pub struct StepConfig {
     pub time_limit: u64,
     /// Whether observations reveal other agents' goals.
     pub goals_visible: bool,
+    /// Observations list at most this many others, nearest first.
+    pub observe_limit: usize,
 }
 
 /// Whether a body is driven live or replayed from a recording.
@@ -183,29 +184,18 @@ pub struct World {
     pub ghosts: Vec<Arc<Recording>>,
     /// Broad-phase scratch; not part of the state's meaning.
     grid: Grid,
+    /// Tick at which `grid` was last rebuilt.
+    grid_tick: Option<u64>,
     max_radius: f64,
 }
 
 /// One tick of free motion followed by wall resolution: the motion model everyone shares.
 ///
 /// Returns the new pose and whether a wall blocked the motion.
-pub fn advance(
-    map: &Map,
-    pose: Pose,
-    radius: f64,
-    action: Action,
-    kinematics: Kinematics,
-) -> (Pose, bool) {
+pub fn advance(map: &Map, pose: Pose, radius: f64, action: Action, kinematics: Kinematics) -> (Pose, bool) {
     let (delta, theta) = free_motion(pose, action, kinematics);
     let moved = map.move_disc(pose.position(), radius, delta);
-    (
-        Pose {
-            x: moved.end.x,
-            y: moved.end.y,
-            theta,
-        },
-        moved.blocked,
-    )
+    (Pose { x: moved.end.x, y: moved.end.y, theta }, moved.blocked)
 }
 
 impl World {
@@ -219,10 +209,7 @@ impl World {
             agent.id = body.id;
             agent.tracker = GoalTracker::new(&body.goal, body.pose.position());
             agent.stats.min_distance = f64::INFINITY;
-            agent.frames = vec![Frame {
-                pose: body.pose,
-                action: None,
-            }];
+            agent.frames = vec![Frame { pose: body.pose, action: None }];
             bodies.push(body);
             agents.push(agent);
         }
@@ -240,15 +227,7 @@ impl World {
             });
         }
         let max_radius = bodies.iter().map(|b| b.radius).fold(1.0, f64::max);
-        Self {
-            map,
-            tick: 0,
-            bodies,
-            live: agents,
-            ghosts,
-            grid: Grid::default(),
-            max_radius,
-        }
+        Self { map, tick: 0, bodies, live: agents, ghosts, grid: Grid::default(), grid_tick: None, max_radius }
     }
 
     /// True while the live agent in `slot` still acts.
@@ -260,10 +239,24 @@ impl World {
     pub fn observe(&self, slot: usize, cfg: &StepConfig, keys: Vec<KeyEvent>) -> Observation {
         let agent = &self.live[slot];
         let body = &self.bodies[agent.id as usize];
-        let others = self
-            .bodies
+        // The grid holds the bodies present at this tick (rebuilt at the end of every step).
+        let mut near = Vec::new();
+        if self.grid_tick == Some(self.tick) {
+            self.grid.k_nearest(body.pose.position(), cfg.observe_limit, body.id, &mut near);
+        } else {
+            let p = body.pose.position();
+            near = self
+                .bodies
+                .iter()
+                .filter(|b| b.present && b.id != body.id)
+                .map(|b| (b.id, b.pose.position().distance(p)))
+                .collect();
+            near.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            near.truncate(cfg.observe_limit);
+        }
+        let others = near
             .iter()
-            .filter(|b| b.present && b.id != body.id)
+            .map(|&(id, _)| &self.bodies[id as usize])
             .map(|b| OtherView {
                 id: b.id,
                 pose: b.pose,
@@ -278,9 +271,7 @@ impl World {
             pose: body.pose,
             last_action: body.last_action,
             goal: body.goal,
-            goal_progress: agent
-                .tracker
-                .progress(&body.goal, &cfg.rules, body.pose.position()),
+            goal_progress: agent.tracker.progress(&body.goal, &cfg.rules, body.pose.position()),
             others,
             keys,
         }
@@ -345,12 +336,11 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
         }
         let id = world.live[slot].id as usize;
         let kinematics = world.live[slot].kinematics;
-        let answer = answers.get(slot).cloned().flatten().unwrap_or_else(|| {
-            Err(AgentFault::new(
-                FaultKind::Other,
-                "no answer for a running agent",
-            ))
-        });
+        let answer = answers
+            .get(slot)
+            .cloned()
+            .flatten()
+            .unwrap_or_else(|| Err(AgentFault::new(FaultKind::Other, "no answer for a running agent")));
         let validated = answer.and_then(|out| {
             check_debug(&out)?;
             let action = validate_action(out.action, kinematics)
@@ -365,10 +355,7 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                 agent.stats.path_length += pose.position().distance(body.pose.position());
                 if blocked && !agent.wall_blocked {
                     agent.stats.wall_contacts += 1;
-                    report.events.push(Event::WallContact {
-                        tick: tick + 1,
-                        agent: body.id,
-                    });
+                    report.events.push(Event::WallContact { tick: tick + 1, agent: body.id });
                 }
                 agent.wall_blocked = blocked;
                 if let Some(last) = agent.frames.last_mut() {
@@ -392,11 +379,7 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                     kind: fault.kind,
                     message: fault.message.clone(),
                 });
-                report.events.push(Event::Finished {
-                    tick,
-                    agent: agent.id,
-                    outcome: Outcome::Fault,
-                });
+                report.events.push(Event::Finished { tick, agent: agent.id, outcome: Outcome::Fault });
                 agent.outcome = Some(Outcome::Fault);
                 agent.end_tick = Some(tick);
                 agent.fault = Some(fault);
@@ -416,9 +399,7 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                 Some(f) => {
                     body.pose = f.pose;
                     body.present = true;
-                    body.last_action = next
-                        .checked_sub(rec.start_tick + 1)
-                        .and_then(|k| rec.frames[k as usize].action);
+                    body.last_action = next.checked_sub(rec.start_tick + 1).and_then(|k| rec.frames[k as usize].action);
                 }
                 None => body.present = false,
             }
@@ -429,12 +410,9 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
     // 3. Contacts, distances and goals, on the positions at the new tick.
     let (w, h) = (map.width, map.height);
     let cell = (4.0 * world.max_radius).max(cfg.rules.personal_space);
-    let present = world
-        .bodies
-        .iter()
-        .filter(|b| b.present)
-        .map(|b| (b.id, b.pose.position()));
+    let present = world.bodies.iter().filter(|b| b.present).map(|b| (b.id, b.pose.position()));
     world.grid.rebuild(w, h, cell, present);
+    world.grid_tick = Some(next);
     let mut finished = Vec::new();
     for slot in 0..world.live.len() {
         if world.live[slot].outcome.is_some() {
@@ -445,13 +423,11 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
         let p = body.pose.position();
         let r = body.radius;
         let mut contacts = Vec::new();
-        world
-            .grid
-            .for_each_within(p, r + world.max_radius, |other, q| {
-                if other != id && q.distance(p) < r + world.bodies[other as usize].radius {
-                    contacts.push(other);
-                }
-            });
+        world.grid.for_each_within(p, r + world.max_radius, |other, q| {
+            if other != id && q.distance(p) < r + world.bodies[other as usize].radius {
+                contacts.push(other);
+            }
+        });
         contacts.sort_unstable();
         let nearest = world.grid.nearest(p, id).map_or(f64::INFINITY, |(_, d)| d);
         let agent = &mut world.live[slot];
@@ -465,22 +441,14 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                     agent.stats.agent_contacts += 1;
                 }
                 collided = true;
-                report.events.push(Event::Contact {
-                    tick: next,
-                    agent: id,
-                    other,
-                    ghost,
-                });
+                report.events.push(Event::Contact { tick: next, agent: id, other, ghost });
             }
         }
         agent.stats.min_distance = agent.stats.min_distance.min(nearest);
         if nearest < cfg.rules.personal_space {
             agent.stats.personal_space_ticks += 1;
         }
-        let around = Surroundings {
-            nearest,
-            in_contact: !contacts.is_empty(),
-        };
+        let around = Surroundings { nearest, in_contact: !contacts.is_empty() };
         agent.contacts = contacts;
         let goal = world.bodies[id as usize].goal;
         let reached = agent.tracker.update(&goal, &cfg.rules, p, around);
@@ -499,14 +467,16 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
             finished.push((slot, id, outcome));
         }
     }
+    let someone_left = !finished.is_empty();
     for (_, id, outcome) in finished {
         // Finished agents leave the world, as players leave the game.
         world.bodies[id as usize].present = false;
-        report.events.push(Event::Finished {
-            tick: next,
-            agent: id,
-            outcome,
-        });
+        report.events.push(Event::Finished { tick: next, agent: id, outcome });
+    }
+    if someone_left {
+        // Observations read the grid, so it must hold exactly the bodies still present.
+        let present = world.bodies.iter().filter(|b| b.present).map(|b| (b.id, b.pose.position()));
+        world.grid.rebuild(w, h, cell, present);
     }
     // Faulted agents stay as obstacles but no longer run; the episode ends when nobody runs.
     report.done = world.live.iter().all(|a| a.outcome.is_some()) || next >= cfg.time_limit;
@@ -514,11 +484,7 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
         for agent in world.live.iter_mut().filter(|a| a.outcome.is_none()) {
             agent.outcome = Some(Outcome::Timeout);
             agent.end_tick = Some(next);
-            report.events.push(Event::Finished {
-                tick: next,
-                agent: agent.id,
-                outcome: Outcome::Timeout,
-            });
+            report.events.push(Event::Finished { tick: next, agent: agent.id, outcome: Outcome::Timeout });
         }
     }
     report

@@ -8,18 +8,13 @@ use sds_core::testing::{Seek, Wander};
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_default()
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
 }
 
 /// Resolves a named map from `scenarios/maps/`.
 pub fn load_map(name: &str) -> Option<(String, String)> {
     let file = format!("scenarios/maps/{name}.toml");
-    std::fs::read_to_string(repo_root().join(&file))
-        .ok()
-        .map(|t| (file, t))
+    std::fs::read_to_string(repo_root().join(&file)).ok().map(|t| (file, t))
 }
 
 /// Parses scenario text as if it were the file `file`.
@@ -30,8 +25,7 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
 /// Loads `scenarios/<name>.toml`.
 pub fn scenario(name: &str) -> Scenario {
     let file = format!("scenarios/{name}.toml");
-    let text =
-        std::fs::read_to_string(repo_root().join(&file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let text = std::fs::read_to_string(repo_root().join(&file)).unwrap_or_else(|e| panic!("{file}: {e}"));
     parse(&text, &file).unwrap_or_else(|e| panic!("{e}"))
 }
 

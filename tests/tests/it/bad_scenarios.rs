@@ -5,10 +5,8 @@ use std::fs;
 #[test]
 fn every_bad_fixture_reports_file_line_and_field() {
     let dir = sds_tests::repo_root().join("tests/data/bad_scenarios");
-    let mut names: Vec<_> = fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
+    let mut names: Vec<_> =
+        fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     names.sort();
     let mut report = String::new();
     for name in names {

@@ -25,20 +25,14 @@ fn same_seed_gives_identical_recordings() {
     assert_eq!(json(&a), json(&b));
     assert_eq!(a.metrics, b.metrics);
     let c = run("three_rooms", &[], 8);
-    assert_ne!(
-        json(&a),
-        json(&c),
-        "a different seed should spawn differently"
-    );
+    assert_ne!(json(&a), json(&c), "a different seed should spawn differently");
 }
 
 #[test]
 fn results_do_not_depend_on_threads() {
     let sequential: Vec<Vec<String>> = (0..4).map(|s| json(&run("crowded", &[], s))).collect();
     let parallel: Vec<Vec<String>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..4)
-            .map(|s| scope.spawn(move || json(&run("crowded", &[], s))))
-            .collect();
+        let handles: Vec<_> = (0..4).map(|s| scope.spawn(move || json(&run("crowded", &[], s)))).collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     assert_eq!(sequential, parallel);
@@ -52,12 +46,8 @@ fn recordings_round_trip_and_replay_bit_exactly() {
         let back = Recording::from_json(&rec.to_json(), "mem.json").unwrap();
         assert_eq!(&back, rec);
         let last = back.frames.last().unwrap().pose;
-        assert_eq!(
-            last.x.to_bits(),
-            rec.frames.last().unwrap().pose.x.to_bits()
-        );
-        back.verify_replay(&s.map)
-            .unwrap_or_else(|(k, m)| panic!("{}: frame {k}: {m}", rec.agent.name));
+        assert_eq!(last.x.to_bits(), rec.frames.last().unwrap().pose.x.to_bits());
+        back.verify_replay(&s.map).unwrap_or_else(|(k, m)| panic!("{}: frame {k}: {m}", rec.agent.name));
     }
 }
 
@@ -75,16 +65,8 @@ fn ghosts_follow_their_recordings_exactly() {
         for (k, g) in ghosts.iter().enumerate() {
             let body = &ep.world.bodies[n_live + k];
             match g.frame_at(ep.world.tick) {
-                Some(f) => assert!(
-                    body.present && body.pose == f.pose,
-                    "ghost {k} at tick {}",
-                    ep.world.tick
-                ),
-                None => assert!(
-                    !body.present,
-                    "ghost {k} should have left by tick {}",
-                    ep.world.tick
-                ),
+                Some(f) => assert!(body.present && body.pose == f.pose, "ghost {k} at tick {}", ep.world.tick),
+                None => assert!(!body.present, "ghost {k} should have left by tick {}", ep.world.tick),
             }
         }
     }
@@ -94,12 +76,8 @@ fn ghosts_follow_their_recordings_exactly() {
 fn snapshot_restored_mid_run_continues_identically() {
     // Seek is stateless, so the world snapshot is the whole state of the run.
     let s = scenario("crowded");
-    let seekers = || -> Vec<Box<dyn Controller>> {
-        s.agents
-            .iter()
-            .map(|_| Box::new(Seek) as Box<dyn Controller>)
-            .collect()
-    };
+    let seekers =
+        || -> Vec<Box<dyn Controller>> { s.agents.iter().map(|_| Box::new(Seek) as Box<dyn Controller>).collect() };
     let mut ep = Episode::new(&s, &[], 5).unwrap();
     let mut c = seekers();
     ep.init(&mut c);

@@ -27,22 +27,8 @@ fn live(pose: Pose) -> (LiveAgent, Body) {
         fuel: vec![],
         debug: vec![],
     };
-    let goal = Goal {
-        kind: GoalKind::Isolate,
-        target: None,
-    };
-    (
-        agent,
-        Body {
-            id: 0,
-            role: Role::Live { slot: 0 },
-            pose,
-            radius: 10.0,
-            goal,
-            last_action: None,
-            present: true,
-        },
-    )
+    let goal = Goal { kind: GoalKind::Isolate, target: None };
+    (agent, Body { id: 0, role: Role::Live { slot: 0 }, pose, radius: 10.0, goal, last_action: None, present: true })
 }
 
 proptest! {
@@ -57,7 +43,7 @@ proptest! {
         let poses: Vec<Pose> = starts.iter().map(|&(x, y, t)| Pose::new(x, y, t)).filter(|p| map.disc_is_free(p.position(), 10.0)).collect();
         prop_assume!(!poses.is_empty());
         let mut world = World::new(Arc::new(map.clone()), poses.iter().map(|&p| live(p)).collect(), vec![]);
-        let cfg = StepConfig { rules: GoalRules { isolate_hold: u32::MAX, ..GoalRules::default() }, end_on_collision: false, time_limit: 10_000, goals_visible: false };
+        let cfg = StepConfig { rules: GoalRules { isolate_hold: u32::MAX, ..GoalRules::default() }, end_on_collision: false, time_limit: 10_000, goals_visible: false, observe_limit: 32 };
         for (k, &(v_p, v_r)) in actions.iter().enumerate() {
             let before: Vec<Pose> = world.bodies.iter().map(|b| b.pose).collect();
             // Each agent gets a different rotation of the action sequence.

@@ -18,10 +18,7 @@ socialize_hold = 0.5
 "#;
 
 fn forward(n: usize) -> Box<dyn Controller> {
-    Box::new(Scripted::new(vec![
-        Action::Unicycle { v_p: 2.0, v_r: 0.0 };
-        n
-    ]))
+    Box::new(Scripted::new(vec![Action::Unicycle { v_p: 2.0, v_r: 0.0 }; n]))
 }
 
 fn still() -> Box<dyn Controller> {
@@ -41,29 +38,12 @@ fn check(agents: &str, extra: &str, controllers: Vec<Box<dyn Controller>>) -> St
 
 fn render(e: &Event) -> String {
     match e {
-        Event::Contact {
-            tick,
-            agent,
-            other,
-            ghost,
-        } => {
-            format!(
-                "{tick:>4} contact  agent {agent} touches {} {other}",
-                if *ghost { "ghost" } else { "agent" }
-            )
+        Event::Contact { tick, agent, other, ghost } => {
+            format!("{tick:>4} contact  agent {agent} touches {} {other}", if *ghost { "ghost" } else { "agent" })
         }
         Event::WallContact { tick, agent } => format!("{tick:>4} wall     agent {agent}"),
-        Event::Finished {
-            tick,
-            agent,
-            outcome,
-        } => format!("{tick:>4} finished agent {agent}: {outcome:?}"),
-        Event::Fault {
-            tick,
-            agent,
-            kind,
-            message,
-        } => format!("{tick:>4} fault    agent {agent}: {kind:?}: {message}"),
+        Event::Finished { tick, agent, outcome } => format!("{tick:>4} finished agent {agent}: {outcome:?}"),
+        Event::Fault { tick, agent, kind, message } => format!("{tick:>4} fault    agent {agent}: {kind:?}: {message}"),
     }
 }
 
@@ -85,11 +65,7 @@ fn head_on_contact_counts_one_onset_each() {
 
 #[test]
 fn end_on_collision_ends_both_runs() {
-    insta::assert_snapshot!(check(
-        HEAD_ON,
-        "end_on_collision = true",
-        vec![forward(40), forward(40)]
-    ));
+    insta::assert_snapshot!(check(HEAD_ON, "end_on_collision = true", vec![forward(40), forward(40)]));
 }
 
 #[test]
@@ -149,10 +125,7 @@ kind = "t"
 goal = "isolate"
 spawn = { at = [100, 100] }
 "#;
-    let c: Vec<Box<dyn Controller>> = vec![
-        Box::new(Seek),
-        Box::new(Faulty { at: 10, nan: false }),
-        Box::new(Faulty { at: 20, nan: true }),
-    ];
+    let c: Vec<Box<dyn Controller>> =
+        vec![Box::new(Seek), Box::new(Faulty { at: 10, nan: false }), Box::new(Faulty { at: 20, nan: true })];
     insta::assert_snapshot!(check(agents, "", c));
 }

@@ -1,8 +1,5 @@
 //! The one integration-test binary of sds: each module guards one property across crates.
-#![expect(
-    clippy::unwrap_used,
-    reason = "test helpers fail loudly on unexpected errors"
-)]
+#![expect(clippy::unwrap_used, reason = "test helpers fail loudly on unexpected errors")]
 
 mod bad_scenarios;
 mod determinism;

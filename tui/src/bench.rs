@@ -1,0 +1,133 @@
+//! `sds bench`: headless simulator throughput in `three_rooms`, single thread.
+//!
+//! Ghost traffic comes from native wandering test doubles (`sds_core::testing::Wander`), so the
+//! figures measure the simulator, not any agent: motion, walls, ghost replay, broad phase, contacts,
+//! goals, metrics and observation building.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::Result;
+use sds_core::agent::Controller;
+use sds_core::episode::{Episode, run_episode};
+use sds_core::recording::Recording;
+use sds_core::scenario::{AgentSpec, GoalSpec, Limits, Scenario, Spawn};
+use sds_core::testing::Wander;
+
+use crate::catalog;
+
+/// One measured configuration.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BenchRow {
+    /// What was measured.
+    pub name: String,
+    /// Live agents.
+    pub live: usize,
+    /// Ghosts replayed.
+    pub ghosts: usize,
+    /// Ticks simulated.
+    pub ticks: u64,
+    /// Ticks per second.
+    pub ticks_per_sec: f64,
+    /// Agent-ticks per second (live plus present ghosts, per tick).
+    pub agent_ticks_per_sec: f64,
+}
+
+fn crowd(base: &Scenario, n: usize, radius: f64, seconds: f64) -> Scenario {
+    let rooms: Vec<String> = base.map.rooms.iter().map(|r| r.name.clone()).collect();
+    let agents = (0..n)
+        .map(|i| {
+            let room = base.map.room(&rooms[i % rooms.len()]).map(|r| r.area).unwrap_or(base.map.bounds());
+            AgentSpec {
+                name: format!("w{i}"),
+                kind: "wander".into(),
+                human: false,
+                goal: GoalSpec::Fixed(sds_core::goal::GoalKind::Isolate, None),
+                spawn: Spawn::Region { area: room, heading: None, room: None },
+                radius,
+                kinematics: Default::default(),
+                params: Vec::new(),
+                assets: Vec::new(),
+                limits: Limits::default(),
+            }
+        })
+        .collect();
+    let mut rules = base.rules;
+    // Nobody finishes early: every agent walks for the whole measured window.
+    rules.isolate_hold = u32::MAX;
+    Scenario {
+        agents,
+        rules,
+        time_limit: sds_core::scenario::seconds_to_ticks(seconds),
+        end_on_collision: false,
+        ..base.clone()
+    }
+}
+
+fn wanderers(n: usize) -> Vec<Box<dyn Controller>> {
+    (0..n).map(|_| Box::new(Wander::default()) as Box<dyn Controller>).collect()
+}
+
+/// Records `n` wandering runs, in episodes of at most 60 agents, as a room's ghosts.
+pub fn make_ghosts(base: &Scenario, n: usize, seconds: f64) -> Vec<Arc<Recording>> {
+    let mut out = Vec::new();
+    let mut batch = 0u64;
+    while out.len() < n {
+        let k = (n - out.len()).min(60);
+        let s = crowd(base, k, 10.0, seconds);
+        let Ok(ep) = Episode::new(&s, &[], 1000 + batch) else { break };
+        out.extend(run_episode(ep, &mut wanderers(k)).recordings.into_iter().map(Arc::new));
+        batch += 1;
+    }
+    out
+}
+
+fn measure(name: &str, base: &Scenario, live: usize, ghosts: &[Arc<Recording>], seconds: f64) -> Result<BenchRow> {
+    let s = crowd(base, live, if live > 60 { 5.0 } else { 10.0 }, seconds);
+    let mut ep = Episode::new(&s, ghosts, 7)?;
+    let mut c = wanderers(live);
+    ep.init(&mut c);
+    let mut agent_ticks = 0u64;
+    let start = Instant::now();
+    while !ep.is_done() {
+        ep.tick(&mut c, &mut |_| Vec::new());
+        agent_ticks += ep.world.bodies.iter().filter(|b| b.present).count() as u64;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    Ok(BenchRow {
+        name: name.into(),
+        live,
+        ghosts: ghosts.len(),
+        ticks: ep.world.tick,
+        ticks_per_sec: ep.world.tick as f64 / secs,
+        agent_ticks_per_sec: agent_ticks as f64 / secs,
+    })
+}
+
+/// Runs the benchmark suite; `seconds` is the simulated length of each measured episode.
+pub fn run(seconds: f64) -> Result<Vec<BenchRow>> {
+    let base = catalog::load("three_rooms")?.scenario;
+    let ghosts_1000 = make_ghosts(&base, 1000, seconds);
+    let ghosts_12: Vec<Arc<Recording>> = ghosts_1000.iter().take(12).cloned().collect();
+    Ok(vec![
+        measure("12 ghosts + 1 live", &base, 1, &ghosts_12, seconds)?,
+        measure("1000 ghosts + 1 live", &base, 1, &ghosts_1000, seconds)?,
+        measure("12 live", &base, 12, &[], seconds)?,
+        measure("1000 live (radius 5)", &base, 1000, &[], seconds)?,
+    ])
+}
+
+/// Renders the rows as a table.
+pub fn table(rows: &[BenchRow]) -> String {
+    let mut out = format!(
+        "{:<24} {:>6} {:>7} {:>7} {:>12} {:>16}\n",
+        "case", "live", "ghosts", "ticks", "ticks/s", "agent-ticks/s"
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "{:<24} {:>6} {:>7} {:>7} {:>12.0} {:>16.0}\n",
+            r.name, r.live, r.ghosts, r.ticks, r.ticks_per_sec, r.agent_ticks_per_sec
+        ));
+    }
+    out
+}

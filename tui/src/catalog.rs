@@ -1,0 +1,65 @@
+//! The scenario catalogue: bundled scenarios and maps compiled into the binary, or files on disk.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use sds_core::scenario::{Scenario, parse_scenario};
+
+/// Scenario files shipped in `scenarios/`, embedded so `sds` works from any directory.
+pub const SCENARIOS: &[(&str, &str)] = &[
+    ("three_rooms", include_str!("../../scenarios/three_rooms.toml")),
+    ("crowded", include_str!("../../scenarios/crowded.toml")),
+    ("mixed_rooms", include_str!("../../scenarios/mixed_rooms.toml")),
+    ("paper_fig3", include_str!("../../scenarios/paper_fig3.toml")),
+    ("paper_fig5", include_str!("../../scenarios/paper_fig5.toml")),
+    ("paper_fig6", include_str!("../../scenarios/paper_fig6.toml")),
+];
+
+/// Map files shipped in `scenarios/maps/`.
+pub const MAPS: &[(&str, &str)] = &[
+    ("three_rooms", include_str!("../../scenarios/maps/three_rooms.toml")),
+    ("open", include_str!("../../scenarios/maps/open.toml")),
+];
+
+/// A loaded scenario and the directory its relative paths (assets, wasm files) resolve against.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The parsed scenario.
+    pub scenario: Scenario,
+    /// Base directory for relative paths; `None` for bundled scenarios (the current directory).
+    pub base: Option<PathBuf>,
+}
+
+/// Resolves a named map: `maps/<name>.toml` next to the scenario file first, then the bundled maps.
+fn map_loader(base: Option<PathBuf>) -> impl Fn(&str) -> Option<(String, String)> {
+    move |name: &str| {
+        if let Some(dir) = &base {
+            let path = dir.join("maps").join(format!("{name}.toml"));
+            if let Ok(text) = std::fs::read_to_string(&path) {
+                return Some((path.display().to_string(), text));
+            }
+        }
+        MAPS.iter().find(|(n, _)| *n == name).map(|(n, t)| (format!("<bundled>/maps/{n}.toml"), t.to_string()))
+    }
+}
+
+/// Loads a scenario by bundled name (`three_rooms`) or by path (`my/scenario.toml`).
+pub fn load(name_or_path: &str) -> Result<Loaded> {
+    let path = Path::new(name_or_path);
+    let looks_like_path = name_or_path.ends_with(".toml") || name_or_path.contains('/') || path.exists();
+    if !looks_like_path {
+        if let Some((n, text)) = SCENARIOS.iter().find(|(n, _)| *n == name_or_path) {
+            let scenario = parse_scenario(text, &format!("<bundled>/{n}.toml"), &map_loader(None))?;
+            return Ok(Loaded { scenario, base: None });
+        }
+        let known: Vec<&str> = SCENARIOS.iter().map(|(n, _)| *n).collect();
+        anyhow::bail!(
+            "no bundled scenario `{name_or_path}` (bundled: {}); give a path to a .toml file",
+            known.join(", ")
+        );
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading scenario {}", path.display()))?;
+    let base = path.parent().map(Path::to_path_buf);
+    let scenario = parse_scenario(&text, &path.display().to_string(), &map_loader(base.clone()))?;
+    Ok(Loaded { scenario, base })
+}

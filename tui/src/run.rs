@@ -1,0 +1,189 @@
+//! Headless runs (`sds run`): episodes without a terminal, a metrics table, and a JSON report.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use sds_core::agent::{Asset, Controller};
+use sds_core::episode::{Episode, EpisodeResult, Setup, run_episode};
+use sds_core::metrics::{AgentMetrics, AgentSummary, summarize};
+use sds_core::recording::Recording;
+use sds_core::rng::derive_seed;
+use sds_core::stats::Estimate;
+use serde::Serialize;
+
+use crate::catalog::Loaded;
+
+/// Builds the controller for one live agent of an episode.
+pub type Factory<'a> = dyn Fn(&Setup) -> Result<Box<dyn Controller>> + 'a;
+
+/// Format name of the JSON report.
+pub const RUN_FORMAT: &str = "sds-run";
+/// Version of the JSON report.
+pub const RUN_VERSION: u32 = 1;
+
+/// One episode's row in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeRow {
+    /// Episode index.
+    pub episode: u64,
+    /// Episode seed.
+    pub seed: u64,
+    /// Ticks simulated.
+    pub ticks: u64,
+    /// Metrics per live agent.
+    pub agents: Vec<AgentMetrics>,
+}
+
+/// The JSON report of `sds run --json` (documented in docs/FORMATS.md).
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    /// Always [`RUN_FORMAT`].
+    pub format: &'static str,
+    /// [`RUN_VERSION`].
+    pub version: u32,
+    /// Scenario name.
+    pub scenario: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Number of episodes.
+    pub episodes: u64,
+    /// Room whose ghosts were replayed.
+    pub ghost_room: Option<String>,
+    /// Number of ghosts replayed.
+    pub ghosts: usize,
+    /// Per-episode rows.
+    pub runs: Vec<EpisodeRow>,
+    /// Aggregates per agent.
+    pub summary: Vec<AgentSummary>,
+}
+
+/// Seed of episode `index` under master seed `seed`.
+pub fn episode_seed(seed: u64, index: u64) -> u64 {
+    derive_seed(seed, &[index])
+}
+
+/// Reads the assets a scenario names for each agent into its config.
+pub fn fill_assets(loaded: &Loaded, episode: &mut Episode) -> Result<()> {
+    for (slot, spec) in loaded.scenario.agents.iter().enumerate() {
+        for (name, rel) in &spec.assets {
+            let path = loaded.base.as_deref().unwrap_or(Path::new(".")).join(rel);
+            let data = std::fs::read(&path)
+                .with_context(|| format!("agent `{}`: reading asset `{name}` from {}", spec.name, path.display()))?;
+            episode.setups[slot].config.assets.push(Asset { name: name.clone(), data });
+        }
+    }
+    Ok(())
+}
+
+/// Runs one episode with controllers from `factory`.
+pub fn run_one(loaded: &Loaded, ghosts: &[Arc<Recording>], seed: u64, factory: &Factory<'_>) -> Result<EpisodeResult> {
+    let mut episode = Episode::new(&loaded.scenario, ghosts, seed)
+        .with_context(|| format!("scenario `{}`: spawning", loaded.scenario.name))?;
+    fill_assets(loaded, &mut episode)?;
+    let mut controllers = episode.setups.iter().map(factory).collect::<Result<Vec<_>>>()?;
+    Ok(run_episode(episode, &mut controllers))
+}
+
+/// Runs `episodes` episodes and builds the report.
+pub fn run_many(
+    loaded: &Loaded,
+    ghosts: &[Arc<Recording>],
+    ghost_room: Option<String>,
+    seed: u64,
+    episodes: u64,
+    factory: &Factory<'_>,
+) -> Result<RunReport> {
+    let mut runs = Vec::new();
+    for index in 0..episodes {
+        let s = episode_seed(seed, index);
+        let r = run_one(loaded, ghosts, s, factory)?;
+        runs.push(EpisodeRow { episode: index, seed: s, ticks: r.ticks, agents: r.metrics });
+    }
+    let all: Vec<Vec<AgentMetrics>> = runs.iter().map(|r| r.agents.clone()).collect();
+    Ok(RunReport {
+        format: RUN_FORMAT,
+        version: RUN_VERSION,
+        scenario: loaded.scenario.name.clone(),
+        seed,
+        episodes,
+        ghost_room,
+        ghosts: ghosts.len(),
+        runs,
+        summary: summarize(&all),
+    })
+}
+
+fn pct(e: &Estimate) -> String {
+    if e.mean.is_nan() {
+        "-".into()
+    } else {
+        format!("{:.0}% [{:.0}-{:.0}]", 100.0 * e.mean, 100.0 * e.lo, 100.0 * e.hi)
+    }
+}
+
+fn num(e: &Estimate, digits: usize) -> String {
+    match (e.mean.is_nan(), e.n) {
+        (true, _) => "-".into(),
+        (false, 1) => format!("{:.*}", digits, e.mean),
+        (false, _) => format!("{:.*} ±{:.*}", digits, e.mean, digits, (e.hi - e.lo) / 2.0),
+    }
+}
+
+/// The per-agent metrics table printed by `sds run`.
+pub fn table(report: &RunReport) -> String {
+    let headers = [
+        "agent",
+        "kind",
+        "success",
+        "collided",
+        "timeout",
+        "fault",
+        "time to goal s",
+        "path px",
+        "contacts",
+        "min dist px",
+        "in personal space s",
+    ];
+    let rows: Vec<[String; 11]> = report
+        .summary
+        .iter()
+        .map(|s| {
+            [
+                s.agent.clone(),
+                s.kind.clone(),
+                pct(&s.success_rate),
+                pct(&s.any_collision_rate),
+                pct(&s.timeout_rate),
+                pct(&s.fault_rate),
+                num(&s.time_to_goal, 1),
+                num(&s.path_length, 0),
+                num(&s.collisions, 2),
+                num(&s.min_distance, 1),
+                num(&s.personal_space_time, 1),
+            ]
+        })
+        .collect();
+    let mut widths: Vec<usize> = headers.iter().map(|h| h.len()).collect();
+    for r in &rows {
+        for (w, c) in widths.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let mut out = String::new();
+    let line = |cells: Vec<&str>, out: &mut String| {
+        let parts: Vec<String> = cells.iter().zip(&widths).map(|(c, w)| format!("{c:<w$}")).collect();
+        let _ = writeln!(out, "{}", parts.join("  ").trim_end());
+    };
+    line(headers.to_vec(), &mut out);
+    for r in &rows {
+        line(r.iter().map(String::as_str).collect(), &mut out);
+    }
+    let _ = writeln!(
+        out,
+        "\n{} episode(s) of `{}`, seed {}, {} ghost(s); rates with 95% Wilson intervals, means ± 95% t half-width",
+        report.episodes, report.scenario, report.seed, report.ghosts
+    );
+    out
+}

@@ -1,0 +1,196 @@
+//! Rooms on disk: the data directory layout, atomic writes, and loading that survives damaged files.
+//!
+//! Layout: `<data>/rooms/<room>/<seq>-<agent>.json`, one recording per finished run, replayed in
+//! sequence order. A write goes to a temporary file in the same directory and is renamed into
+//! place, so a crash never leaves half a recording under a `.json` name.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use sds_core::recording::{Recording, RecordingError};
+
+/// Errors of the room store.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// A file-system operation failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path involved.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A room name that would escape the rooms directory.
+    #[error("room name `{0}` is not allowed: use letters, digits, '-', '_' and '.'")]
+    BadRoomName(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |source| StoreError::Io { path: path.to_path_buf(), source }
+}
+
+/// The platform's data directory for sds (XDG on Linux), unless overridden.
+pub fn default_data_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("XDG_DATA_HOME").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d).join("sds");
+    }
+    dirs::data_dir().map_or_else(|| PathBuf::from(".sds"), |d| d.join("sds"))
+}
+
+/// A recording that could not be read, with the reason.
+#[derive(Debug)]
+pub struct Skipped {
+    /// The file.
+    pub path: PathBuf,
+    /// Why it was skipped.
+    pub reason: String,
+}
+
+/// A room loaded from disk.
+#[derive(Debug, Default)]
+pub struct LoadedRoom {
+    /// Recordings in play order.
+    pub recordings: Vec<Arc<Recording>>,
+    /// Files that were skipped; the caller warns about each.
+    pub skipped: Vec<Skipped>,
+}
+
+/// The room store rooted at a data directory.
+#[derive(Debug, Clone)]
+pub struct Store {
+    root: PathBuf,
+}
+
+fn valid_room_name(name: &str) -> bool {
+    !name.is_empty()
+        && name != "."
+        && name != ".."
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+}
+
+impl Store {
+    /// A store at `root` (created lazily on first write).
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+
+    /// The data directory.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// Directory of a room.
+    pub fn room_dir(&self, room: &str) -> Result<PathBuf, StoreError> {
+        if !valid_room_name(room) {
+            return Err(StoreError::BadRoomName(room.to_string()));
+        }
+        Ok(self.root.join("rooms").join(room))
+    }
+
+    /// Names of the rooms that exist, sorted.
+    pub fn rooms(&self) -> Result<Vec<String>, StoreError> {
+        let dir = self.root.join("rooms");
+        if !dir.exists() {
+            return Ok(Vec::new());
+        }
+        let mut names: Vec<String> = fs::read_dir(&dir)
+            .map_err(io(&dir))?
+            .filter_map(|e| e.ok())
+            .filter(|e| e.path().is_dir())
+            .filter_map(|e| e.file_name().into_string().ok())
+            .collect();
+        names.sort();
+        Ok(names)
+    }
+
+    /// The recording files of a room in play order.
+    pub fn recording_files(&self, room: &str) -> Result<Vec<PathBuf>, StoreError> {
+        let dir = self.room_dir(room)?;
+        if !dir.exists() {
+            return Ok(Vec::new());
+        }
+        let mut files: Vec<PathBuf> = fs::read_dir(&dir)
+            .map_err(io(&dir))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .collect();
+        // Names start with a zero-padded sequence number, so name order is play order.
+        files.sort();
+        Ok(files)
+    }
+
+    /// Loads every readable recording of a room; damaged files are skipped and listed.
+    pub fn load_room(&self, room: &str) -> Result<LoadedRoom, StoreError> {
+        let mut out = LoadedRoom::default();
+        for path in self.recording_files(room)? {
+            match read_recording(&path) {
+                Ok(r) => out.recordings.push(Arc::new(r)),
+                Err(e) => out.skipped.push(Skipped { path, reason: e.to_string() }),
+            }
+        }
+        Ok(out)
+    }
+
+    /// Appends a recording to a room atomically and returns its path.
+    pub fn save(&self, room: &str, rec: &Recording) -> Result<PathBuf, StoreError> {
+        let dir = self.room_dir(room)?;
+        fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let next = self
+            .recording_files(room)?
+            .iter()
+            .filter_map(|p| p.file_name()?.to_str()?.split('-').next()?.parse::<u64>().ok())
+            .max()
+            .map_or(1, |n| n + 1);
+        let agent: String =
+            rec.agent.name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).take(32).collect();
+        let path = dir.join(format!("{next:06}-{agent}.json"));
+        write_atomic(&path, rec.to_json().as_bytes())?;
+        Ok(path)
+    }
+}
+
+/// Reads and validates one recording file.
+pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
+    let text = fs::read_to_string(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
+    Ok(Recording::from_json(&text, &path.display().to_string())?)
+}
+
+/// Why a recording file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not a valid recording.
+    #[error(transparent)]
+    Format(#[from] RecordingError),
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, syncing before the rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)?;
+        // Persist the rename itself; not every platform can open a directory, hence `ok()`.
+        if let Ok(d) = fs::File::open(dir) {
+            d.sync_all().ok();
+        }
+        Ok(())
+    })();
+    result.map_err(|source: std::io::Error| {
+        fs::remove_file(&tmp).ok();
+        StoreError::Io { path: path.to_path_buf(), source }
+    })
+}
