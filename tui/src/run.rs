@@ -187,3 +187,24 @@ pub fn table(report: &RunReport) -> String {
     );
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sds_core::testing::{Seek, Wander};
+
+    fn native(setup: &Setup) -> Result<Box<dyn Controller>> {
+        Ok(if setup.kind == "social" { Box::new(Wander::default()) } else { Box::new(Seek) })
+    }
+
+    #[test]
+    fn the_same_run_twice_gives_byte_identical_json() {
+        let loaded = crate::catalog::load("three_rooms").unwrap();
+        let a = run_many(&loaded, &[], None, 9, 3, &native).unwrap();
+        let b = run_many(&loaded, &[], None, 9, 3, &native).unwrap();
+        let (ja, jb) = (serde_json::to_string_pretty(&a).unwrap(), serde_json::to_string_pretty(&b).unwrap());
+        assert_eq!(ja, jb);
+        assert_eq!(a.summary.len(), loaded.scenario.agents.len());
+        assert!(table(&a).contains("success"));
+    }
+}

@@ -194,3 +194,66 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
         StoreError::Io { path: path.to_path_buf(), source }
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sds_core::episode::{Episode, run_episode};
+    use sds_core::testing::Seek;
+
+    fn recordings() -> Vec<Recording> {
+        let s = crate::catalog::load("mixed_rooms").unwrap().scenario;
+        let mut c: Vec<Box<dyn sds_core::agent::Controller>> =
+            s.agents.iter().map(|_| Box::new(Seek) as Box<dyn sds_core::agent::Controller>).collect();
+        run_episode(Episode::new(&s, &[], 1).unwrap(), &mut c).recordings
+    }
+
+    #[test]
+    fn saved_runs_load_back_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path());
+        let recs = recordings();
+        for r in &recs {
+            store.save("lobby", r).unwrap();
+        }
+        let room = store.load_room("lobby").unwrap();
+        assert!(room.skipped.is_empty());
+        let back: Vec<Recording> = room.recordings.iter().map(|r| (**r).clone()).collect();
+        assert_eq!(back, recs);
+        assert_eq!(store.rooms().unwrap(), vec!["lobby".to_string()]);
+        let leftovers: Vec<_> = fs::read_dir(store.room_dir("lobby").unwrap())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty(), "temporary files left behind");
+    }
+
+    #[test]
+    fn damaged_recordings_are_skipped_with_their_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path());
+        let recs = recordings();
+        store.save("lobby", &recs[0]).unwrap();
+        let bad = store.save("lobby", &recs[1]).unwrap();
+        store.save("lobby", &recs[2]).unwrap();
+        // A crash mid-write of an old version, a truncated file and a stray temp file.
+        let text = fs::read_to_string(&bad).unwrap();
+        fs::write(&bad, &text[..text.len() / 2]).unwrap();
+        fs::write(store.room_dir("lobby").unwrap().join(".000004-x.json.tmp-1"), "{").unwrap();
+        let room = store.load_room("lobby").unwrap();
+        assert_eq!(room.recordings.len(), 2);
+        assert_eq!(room.skipped.len(), 1);
+        assert_eq!(room.skipped[0].path, bad);
+        assert!(room.skipped[0].reason.contains(&bad.display().to_string()), "{}", room.skipped[0].reason);
+    }
+
+    #[test]
+    fn room_names_cannot_escape_the_data_directory() {
+        let store = Store::new("/tmp/x");
+        for bad in ["../etc", "a/b", "", "..", "a b"] {
+            assert!(store.room_dir(bad).is_err(), "{bad:?}");
+        }
+        assert!(store.room_dir("three_rooms").is_ok());
+    }
+}

@@ -5,3 +5,4 @@ mod bad_scenarios;
 mod determinism;
 mod dynamics;
 mod events;
+mod invariants;

@@ -1,0 +1,51 @@
+//! Architecture invariants written as absences, checked by reading the sources.
+
+use std::fs;
+use std::path::Path;
+
+fn sources(dir: &Path, out: &mut Vec<(String, String)>) {
+    for entry in fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            sources(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push((path.display().to_string(), fs::read_to_string(&path).unwrap()));
+        }
+    }
+}
+
+fn check_absent(dir: &str, forbidden: &[&str]) {
+    let mut files = Vec::new();
+    sources(&sds_tests::repo_root().join(dir), &mut files);
+    assert!(!files.is_empty(), "no sources under {dir}");
+    let hits: Vec<String> = files
+        .iter()
+        .flat_map(|(name, text)| forbidden.iter().filter(|f| text.contains(**f)).map(move |f| format!("{name}: {f}")))
+        .collect();
+    assert!(hits.is_empty(), "{dir} must not use these: {hits:#?}");
+}
+
+#[test]
+fn core_does_no_io_reads_no_clock_and_spawns_no_threads() {
+    check_absent(
+        "core/src",
+        &[
+            "std::fs",
+            "std::net",
+            "std::process",
+            "Instant::now",
+            "SystemTime",
+            "thread::spawn",
+            "thread_rng",
+            "HashMap",
+            "HashSet",
+            "println!",
+            "eprintln!",
+        ],
+    );
+}
+
+#[test]
+fn only_the_host_names_wasmtime_and_only_the_tui_names_the_terminal() {
+    check_absent("core/src", &["wasmtime", "ratatui", "crossterm"]);
+}
