@@ -1,9 +1,14 @@
-//! The `sds` application: scenario catalogue, room store, headless runs and benchmarks.
+//! The `sds` application: the terminal game, scenario catalogue, room store, headless runs, benchmarks.
 //!
 //! The binary (`main.rs`) only parses arguments and calls into these modules.
 
 pub mod agents;
+pub mod app;
 pub mod bench;
 pub mod catalog;
+pub mod input;
+pub mod play;
 pub mod run;
 pub mod store;
+pub mod term;
+pub mod view;

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use sds::{bench, catalog, run, store};
+use sds::{app, bench, catalog, play, run, store, term};
 use sds_core::recording::Recording;
 
 /// The Social Distancing Simulator.
@@ -21,6 +21,42 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Play as the keyboard agent among the ghosts of everyone who played the room before you.
+    Play {
+        /// A bundled scenario name or a path to a .toml file.
+        #[arg(default_value = "three_rooms")]
+        scenario: String,
+        /// Room to play in (default: the scenario's ghost room).
+        #[arg(long)]
+        room: Option<String>,
+        /// Your goal (default: drawn at random, as in the paper's game).
+        #[arg(long)]
+        goal: Option<String>,
+        /// Seed for spawns and goals (default: from the clock).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Watch agents play a scenario, with no human.
+    Watch {
+        /// A bundled scenario name or a path to a .toml file.
+        scenario: String,
+        /// Replay this room's ghosts among them (default: the scenario's ghost room, if it exists).
+        #[arg(long)]
+        room: Option<String>,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Replay a recording file or a whole room.
+    Replay {
+        /// A recording (.json) or a room name.
+        target: String,
+    },
+    /// Manage rooms of recorded runs.
+    Rooms {
+        #[command(subcommand)]
+        command: RoomsCommand,
+    },
     /// Run episodes headless and print a per-agent metrics table.
     Run {
         /// A bundled scenario name (three_rooms, crowded, ...) or a path to a .toml file.
@@ -52,6 +88,51 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum RoomsCommand {
+    /// List rooms and how many runs each holds.
+    List,
+    /// Add players one after another, each meeting the ghosts of the earlier ones.
+    Generate {
+        /// Room name.
+        #[arg(long)]
+        room: String,
+        /// Number of players to add.
+        #[arg(long, default_value_t = 10)]
+        players: usize,
+        /// Scenario whose map and rules the room uses.
+        #[arg(long, default_value = "three_rooms")]
+        scenario: String,
+        /// Agent kind that plays.
+        #[arg(long, default_value = "social")]
+        agent: String,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions) -> Result<()> {
+    let loaded = catalog::load(scenario)?;
+    let factory = sds::agents::factory()?;
+    loop {
+        let (mut app, room) = play::play_session(store, &loaded, &opts, &factory)?;
+        let mut save = |app: &app::App| -> Option<String> {
+            let rec = app.human_recording()?;
+            Some(match store.save(&room, &rec) {
+                Ok(path) => {
+                    format!("saved: you are now a ghost in room {room} ({})", path.file_name()?.to_string_lossy())
+                }
+                Err(e) => format!("could not save your run: {e}"),
+            })
+        };
+        match term::run(&mut app, &mut save)? {
+            app::Exit::Again => continue,
+            _ => return Ok(()),
+        }
+    }
+}
+
 fn load_ghosts(store: &store::Store, room: Option<&str>) -> Result<Vec<Arc<Recording>>> {
     let Some(room) = room else { return Ok(Vec::new()) };
     let loaded = store.load_room(room)?;
@@ -65,11 +146,39 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     let store = store::Store::new(cli.data_dir.clone().unwrap_or_else(store::default_data_dir));
     match cli.command {
-        None => {
-            // The terminal game arrives with the TUI; until then the default job is a headless run.
-            let loaded = catalog::load("three_rooms")?;
-            let report = run::run_many(&loaded, &[], None, 0, 1, &sds::agents::factory()?)?;
-            print!("{}", run::table(&report));
+        None => play(&store, "three_rooms", play::PlayOptions::default())?,
+        Some(Command::Play { scenario, room, goal, seed }) => {
+            let goal = goal
+                .map(|g| {
+                    sds_core::goal::GoalKind::from_name(&g).ok_or_else(|| {
+                        anyhow::anyhow!("unknown goal `{g}`: use blue-gem, green-gem, red-gem, isolate or socialize")
+                    })
+                })
+                .transpose()?;
+            play(&store, &scenario, play::PlayOptions { room, goal, seed })?;
+        }
+        Some(Command::Watch { scenario, room, seed }) => {
+            let loaded = catalog::load(&scenario)?;
+            let room = room.or_else(|| loaded.scenario.ghosts.clone());
+            let room = room.filter(|r| store.recording_files(r).is_ok_and(|f| !f.is_empty()));
+            let factory = sds::agents::factory()?;
+            let mut app = play::watch_session(&store, &loaded, room.as_deref(), seed, &factory)?;
+            term::run(&mut app, &mut |_| None)?;
+        }
+        Some(Command::Replay { target }) => {
+            let mut app = play::replay_session(&store, &target)?;
+            term::run(&mut app, &mut |_| None)?;
+        }
+        Some(Command::Rooms { command: RoomsCommand::List }) => {
+            for room in store.rooms()? {
+                println!("{room:<24} {:>5} runs", store.recording_files(&room)?.len());
+            }
+        }
+        Some(Command::Rooms { command: RoomsCommand::Generate { room, players, scenario, agent, seed } }) => {
+            let loaded = catalog::load(&scenario)?;
+            let factory = sds::agents::factory()?;
+            let saved = play::generate_room(&store, &room, &loaded, &agent, players, seed, &factory)?;
+            println!("added {} runs to room {room} in {}", saved.len(), store.root().display());
         }
         Some(Command::Run { scenario, episodes, seed, json, room, no_ghosts }) => {
             let loaded = catalog::load(&scenario)?;
