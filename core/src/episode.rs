@@ -46,6 +46,8 @@ pub struct Setup {
     pub kind: String,
     /// Human-driven.
     pub human: bool,
+    /// Sandbox limits from the scenario.
+    pub limits: crate::scenario::Limits,
 }
 
 /// An episode in progress.
@@ -157,6 +159,7 @@ impl Episode {
                 },
                 kind: spec.kind.clone(),
                 human: spec.human,
+                limits: spec.limits,
             });
             let agent = LiveAgent {
                 id: 0,
@@ -200,8 +203,9 @@ impl Episode {
         for (slot, c) in controllers.iter_mut().enumerate() {
             let result = c.init(&self.setups[slot].config);
             if let Err(fault) = result {
-                let fault = AgentFault { kind: FaultKind::Init, message: fault.message };
-                self.fault(slot, fault);
+                // Keep the host's precise kind (out of fuel, memory) when it has one.
+                let kind = if fault.kind == FaultKind::Other { FaultKind::Init } else { fault.kind };
+                self.fault(slot, AgentFault { kind, message: fault.message });
             }
         }
     }

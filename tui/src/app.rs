@@ -50,8 +50,10 @@ pub enum Msg {
     Seek(f64),
     /// Play again from the end screen.
     Again,
-    /// Leave: ends the run (saved as unfinished in play mode) and quits.
+    /// Leave: a running game ends (and is saved) and shows its end screen; otherwise the app quits.
     Quit,
+    /// Leave at once (Ctrl-C): ends and saves a running game, then quits.
+    ForceQuit,
 }
 
 /// What the driver should do after the app stops.
@@ -281,8 +283,9 @@ impl App {
                     self.exit = Exit::Again;
                 }
             }
-            Msg::Quit => {
-                if self.mode == Mode::Play && self.ended.is_none() {
+            Msg::Quit | Msg::ForceQuit => {
+                let running = self.ended.is_none();
+                if running && self.mode == Mode::Play {
                     if let Some(slot) = self.human {
                         // Leaving mid-run still records the run: the next player meets it as a ghost.
                         let agent = &mut self.episode.world.live[slot];
@@ -291,7 +294,9 @@ impl App {
                     }
                     self.end();
                 }
-                self.exit = Exit::Quit;
+                if !running || self.mode != Mode::Play || msg == Msg::ForceQuit {
+                    self.exit = Exit::Quit;
+                }
             }
         }
         self.dirty = true;

@@ -131,3 +131,75 @@ pub fn table(rows: &[BenchRow]) -> String {
     }
     out
 }
+
+/// Frame cost of the game screen.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FrameBench {
+    /// Terminal width in cells.
+    pub width: u16,
+    /// Terminal height in cells.
+    pub height: u16,
+    /// Bodies on screen (live plus ghosts).
+    pub agents: usize,
+    /// Frames measured.
+    pub frames: usize,
+    /// Median time to build and diff one frame, microseconds.
+    pub median_us: f64,
+    /// 99th percentile, microseconds.
+    pub p99_us: f64,
+    /// Mean bytes written to the terminal per frame while playing.
+    pub bytes_per_frame: f64,
+}
+
+/// A `Write` sink that counts bytes, standing in for a terminal or an SSH channel.
+#[derive(Default, Clone)]
+struct Counter(Arc<std::sync::atomic::AtomicUsize>);
+
+impl std::io::Write for Counter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.fetch_add(buf.len(), std::sync::atomic::Ordering::Relaxed);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Draws `frames` frames of a game in `three_rooms` with 12 ghosts at `width` × `height`.
+pub fn frames(width: u16, height: u16, frames: usize) -> Result<FrameBench> {
+    use ratatui::backend::CrosstermBackend;
+    use ratatui::layout::Rect;
+    use ratatui::{Terminal, TerminalOptions, Viewport};
+
+    let base = catalog::load("three_rooms")?.scenario;
+    let ghosts: Vec<Arc<Recording>> = make_ghosts(&base, 12, 60.0);
+    let mut scenario = crowd(&base, 1, 10.0, 60.0);
+    scenario.agents[0].human = true;
+    let episode = Episode::new(&scenario, &ghosts, 1)?;
+    let mut app = crate::app::App::new(crate::app::Mode::Play, "bench".into(), episode, wanderers(1));
+    app.update(crate::app::Msg::ToggleTrails);
+    let viewport = Viewport::Fixed(Rect::new(0, 0, width, height));
+    let counter = Counter::default();
+    let mut terminal = Terminal::with_options(CrosstermBackend::new(counter.clone()), TerminalOptions { viewport })?;
+    let mut times = Vec::with_capacity(frames);
+    let mut bytes = 0usize;
+    for _ in 0..frames {
+        app.update(crate::app::Msg::Frame);
+        let before = counter.0.load(std::sync::atomic::Ordering::Relaxed);
+        let start = Instant::now();
+        terminal.draw(|f| f.render_widget(&app, f.area()))?;
+        times.push(start.elapsed().as_secs_f64() * 1e6);
+        bytes += counter.0.load(std::sync::atomic::Ordering::Relaxed) - before;
+    }
+    times.sort_by(f64::total_cmp);
+    let agents = app.episode.world.bodies.len();
+    Ok(FrameBench {
+        width,
+        height,
+        agents,
+        frames,
+        median_us: times[times.len() / 2],
+        p99_us: times[(times.len() * 99 / 100).min(times.len() - 1)],
+        bytes_per_frame: bytes as f64 / frames as f64,
+    })
+}

@@ -25,7 +25,7 @@ pub fn map_key(key: CtKey, app: &App) -> Option<Msg> {
         KeyEventKind::Release => KeyAction::Release,
     };
     if key.modifiers.contains(KeyModifiers::CONTROL) && matches!(key.code, KeyCode::Char('c' | 'd')) {
-        return Some(Msg::Quit);
+        return Some(Msg::ForceQuit);
     }
     if app.mode == Mode::Play
         && app.ended.is_none()

@@ -11,4 +11,5 @@ pub mod play;
 pub mod run;
 pub mod store;
 pub mod term;
+pub mod tournament;
 pub mod view;

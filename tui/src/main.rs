@@ -15,6 +15,9 @@ struct Cli {
     /// Where rooms of recorded runs live (default: the platform data directory, e.g. ~/.local/share/sds).
     #[arg(long, global = true)]
     data_dir: Option<PathBuf>,
+    /// Replace an agent kind or an agent's name with a custom component: `NAME=FILE.wasm` (repeatable).
+    #[arg(long = "agent", global = true, value_name = "NAME=FILE.wasm")]
+    agents: Vec<String>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -51,6 +54,11 @@ enum Command {
     Replay {
         /// A recording (.json) or a room name.
         target: String,
+    },
+    /// Work with agent components.
+    Agent {
+        #[command(subcommand)]
+        command: AgentCommand,
     },
     /// Manage rooms of recorded runs.
     Rooms {
@@ -89,6 +97,20 @@ enum Command {
 }
 
 #[derive(Subcommand)]
+enum AgentCommand {
+    /// Load a component, print its info and interface version, run it a few ticks, report faults.
+    Check {
+        /// The .wasm component.
+        file: PathBuf,
+        /// Ticks to run.
+        #[arg(long, default_value_t = 120)]
+        ticks: u64,
+    },
+    /// List the bundled agents.
+    List,
+}
+
+#[derive(Subcommand)]
 enum RoomsCommand {
     /// List rooms and how many runs each holds.
     List,
@@ -103,8 +125,8 @@ enum RoomsCommand {
         /// Scenario whose map and rules the room uses.
         #[arg(long, default_value = "three_rooms")]
         scenario: String,
-        /// Agent kind that plays.
-        #[arg(long, default_value = "social")]
+        /// Agent kind that plays (a bundled name or a .wasm path).
+        #[arg(long = "player", default_value = "social")]
         agent: String,
         /// Seed.
         #[arg(long, default_value_t = 0)]
@@ -112,9 +134,10 @@ enum RoomsCommand {
     },
 }
 
-fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions) -> Result<()> {
+fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions, overrides: &Overrides) -> Result<()> {
     let loaded = catalog::load(scenario)?;
-    let factory = sds::agents::factory()?;
+    let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+    let factory = |s: &sds_core::episode::Setup| agents.controller(s);
     loop {
         let (mut app, room) = play::play_session(store, &loaded, &opts, &factory)?;
         let mut save = |app: &app::App| -> Option<String> {
@@ -133,6 +156,42 @@ fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions) -> Result
     }
 }
 
+type Overrides = std::collections::BTreeMap<String, PathBuf>;
+
+fn check_agent(file: &std::path::Path, ticks: u64) -> Result<bool> {
+    let options = sds_host::CheckOptions { ticks, ..sds_host::CheckOptions::default() };
+    let report = sds_host::check_agent(file, &options).with_context(|| format!("checking {}", file.display()))?;
+    println!("agent      {}", report.agent);
+    println!("sha256     {}", report.hash);
+    println!(
+        "interface  {} (this host speaks {})",
+        report.interface_version.as_deref().unwrap_or("unknown"),
+        report.host_interface_version
+    );
+    if let Some(info) = &report.info {
+        println!("info       {} {} — {}", info.name, info.version, info.description);
+    }
+    println!("init fuel  {}", report.init_fuel.map_or("-".into(), |f| f.to_string()));
+    println!(
+        "ticks run  {} (act fuel: mean {:.0}, max {})",
+        report.ticks_run, report.mean_act_fuel, report.max_act_fuel
+    );
+    println!("final pose ({:.1}, {:.1}, {:.1}°)", report.final_pose.x, report.final_pose.y, report.final_pose.theta);
+    for line in &report.log {
+        println!("log        [{:?}] {}", line.level, line.message);
+    }
+    match &report.fault {
+        None => println!("result     ok"),
+        Some((tick, f)) => println!(
+            "result     fault at tick {}: {:?}: {}",
+            tick.map_or("init".into(), |t| t.to_string()),
+            f.kind,
+            f.message
+        ),
+    }
+    Ok(report.passed())
+}
+
 fn load_ghosts(store: &store::Store, room: Option<&str>) -> Result<Vec<Arc<Recording>>> {
     let Some(room) = room else { return Ok(Vec::new()) };
     let loaded = store.load_room(room)?;
@@ -144,9 +203,10 @@ fn load_ghosts(store: &store::Store, room: Option<&str>) -> Result<Vec<Arc<Recor
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
+    let overrides = sds::agents::parse_overrides(&cli.agents)?;
     let store = store::Store::new(cli.data_dir.clone().unwrap_or_else(store::default_data_dir));
     match cli.command {
-        None => play(&store, "three_rooms", play::PlayOptions::default())?,
+        None => play(&store, "three_rooms", play::PlayOptions::default(), &overrides)?,
         Some(Command::Play { scenario, room, goal, seed }) => {
             let goal = goal
                 .map(|g| {
@@ -155,19 +215,30 @@ fn main() -> Result<()> {
                     })
                 })
                 .transpose()?;
-            play(&store, &scenario, play::PlayOptions { room, goal, seed })?;
+            play(&store, &scenario, play::PlayOptions { room, goal, seed }, &overrides)?;
         }
         Some(Command::Watch { scenario, room, seed }) => {
             let loaded = catalog::load(&scenario)?;
             let room = room.or_else(|| loaded.scenario.ghosts.clone());
             let room = room.filter(|r| store.recording_files(r).is_ok_and(|f| !f.is_empty()));
-            let factory = sds::agents::factory()?;
+            let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+            let factory = |s: &sds_core::episode::Setup| agents.controller(s);
             let mut app = play::watch_session(&store, &loaded, room.as_deref(), seed, &factory)?;
             term::run(&mut app, &mut |_| None)?;
         }
         Some(Command::Replay { target }) => {
             let mut app = play::replay_session(&store, &target)?;
             term::run(&mut app, &mut |_| None)?;
+        }
+        Some(Command::Agent { command: AgentCommand::Check { file, ticks } }) => {
+            if !check_agent(&file, ticks)? {
+                std::process::exit(1);
+            }
+        }
+        Some(Command::Agent { command: AgentCommand::List }) => {
+            for name in sds_bundled::names() {
+                println!("{name}");
+            }
         }
         Some(Command::Rooms { command: RoomsCommand::List }) => {
             for room in store.rooms()? {
@@ -176,7 +247,8 @@ fn main() -> Result<()> {
         }
         Some(Command::Rooms { command: RoomsCommand::Generate { room, players, scenario, agent, seed } }) => {
             let loaded = catalog::load(&scenario)?;
-            let factory = sds::agents::factory()?;
+            let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+            let factory = |s: &sds_core::episode::Setup| agents.controller(s);
             let saved = play::generate_room(&store, &room, &loaded, &agent, players, seed, &factory)?;
             println!("added {} runs to room {room} in {}", saved.len(), store.root().display());
         }
@@ -184,7 +256,8 @@ fn main() -> Result<()> {
             let loaded = catalog::load(&scenario)?;
             let room = if no_ghosts { None } else { room.or_else(|| loaded.scenario.ghosts.clone()) };
             let ghosts = load_ghosts(&store, room.as_deref())?;
-            let factory = sds::agents::factory()?;
+            let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+            let factory = |s: &sds_core::episode::Setup| agents.controller(s);
             let report = run::run_many(&loaded, &ghosts, room, seed, episodes, &factory)?;
             print!("{}", run::table(&report));
             if let Some(path) = json {
@@ -195,11 +268,26 @@ fn main() -> Result<()> {
         Some(Command::Bench { seconds, json }) => {
             let rows = bench::run(seconds)?;
             print!("{}", bench::table(&rows));
+            let f = bench::frames(200, 60, 600)?;
+            println!(
+                "\nscreen {}x{} with {} agents: build+diff median {:.0} us, p99 {:.0} us, {:.0} bytes/frame over {} frames",
+                f.width, f.height, f.agents, f.median_us, f.p99_us, f.bytes_per_frame, f.frames
+            );
             if let Some(path) = json {
-                let text = serde_json::to_string_pretty(&rows)? + "\n";
+                let text = serde_json::to_string_pretty(&serde_json::json!({ "sim": rows, "screen": f }))? + "\n";
                 store::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
             }
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn every_subcommand_has_consistent_arguments() {
+        super::Cli::command().debug_assert();
+    }
 }

@@ -64,15 +64,15 @@ pub fn run(app: &mut App, on_end: &mut dyn FnMut(&App) -> Option<String>) -> Res
     let mut next = Instant::now() + FRAME;
     let mut reported = false;
     loop {
-        if app.dirty {
-            terminal.draw(|f| f.render_widget(&*app, f.area()))?;
-            app.dirty = false;
-        }
         if app.ended.is_some() && !reported {
+            // Save before the end screen is drawn, so it can say where the run went.
             reported = true;
             app.saved = on_end(app);
             app.dirty = true;
-            continue;
+        }
+        if app.dirty {
+            terminal.draw(|f| f.render_widget(&*app, f.area()))?;
+            app.dirty = false;
         }
         if app.exit != Exit::Running {
             return Ok(app.exit);

@@ -48,4 +48,16 @@ fn core_does_no_io_reads_no_clock_and_spawns_no_threads() {
 #[test]
 fn only_the_host_names_wasmtime_and_only_the_tui_names_the_terminal() {
     check_absent("core/src", &["wasmtime", "ratatui", "crossterm"]);
+    check_absent("tui/src", &["wasmtime"]);
+    check_absent("agents/host/src", &["ratatui", "crossterm"]);
+}
+
+#[test]
+fn agents_know_only_the_interface_and_their_own_algorithms() {
+    for dir in ["sdk", "example", "greedy", "keyboard", "social", "planning", "rrt-mpc", "hostile"] {
+        check_absent(
+            &format!("agents/{dir}/src"),
+            &["wasmtime", "sds_core", "sds_host", "ratatui", "std::fs", "std::net"],
+        );
+    }
 }

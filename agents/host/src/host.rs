@@ -1,0 +1,274 @@
+//! The engine, the compiled-component cache and plugin loading with world checks.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use sha2::{Digest, Sha256};
+use wasmtime::component::types::ComponentItem;
+use wasmtime::component::{Component, HasSelf, Linker};
+use wasmtime::{Config, Engine};
+
+use crate::bindings::{Agent, AgentPre};
+use crate::controller::{Limits, StoreState, WasmController};
+use crate::error::HostError;
+
+/// Engine-wide settings; per-agent budgets are [`Limits`].
+#[derive(Debug, Clone)]
+pub struct HostConfig {
+    /// Folder for compiled components; `None` compiles every load in memory only.
+    pub cache_dir: Option<PathBuf>,
+    /// Wasm stack cap in bytes; deeper recursion faults with `StackOverflow`.
+    pub max_wasm_stack: usize,
+    /// Period of the epoch ticker, the unit of the wall-clock deadlines in [`Limits`].
+    pub epoch_tick: Duration,
+}
+
+impl Default for HostConfig {
+    fn default() -> Self {
+        Self { cache_dir: None, max_wasm_stack: 512 * 1024, epoch_tick: Duration::from_millis(10) }
+    }
+}
+
+/// How often loads were served from the disk cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CacheStats {
+    /// Loads that deserialised a cached artifact.
+    pub hits: u64,
+    /// Loads that compiled (and, with a cache folder, wrote an artifact).
+    pub misses: u64,
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    hits: AtomicU64,
+    misses: AtomicU64,
+}
+
+/// The WebAssembly engine shared by every agent, with its linker and cache.
+///
+/// Cheap to share by reference across threads; plugins keep the engine alive.
+pub struct Host {
+    engine: Engine,
+    linker: Arc<Linker<StoreState>>,
+    config: HostConfig,
+    compat: String,
+    counters: Counters,
+}
+
+impl std::fmt::Debug for Host {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Host").field("config", &self.config).finish()
+    }
+}
+
+/// A loaded, checked and pre-instantiated agent component; clone it freely.
+#[derive(Clone)]
+pub struct Plugin {
+    pub(crate) name: Arc<str>,
+    pub(crate) pre: AgentPre<StoreState>,
+    pub(crate) epoch_tick: Duration,
+    interface_version: Option<String>,
+    hash: Arc<str>,
+}
+
+impl std::fmt::Debug for Plugin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Plugin").field("name", &self.name).field("hash", &self.hash).finish()
+    }
+}
+
+impl Plugin {
+    /// The name the plugin was loaded under.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The WIT interface the component was built against, such as `sds:agent@0.1.0`, if it says.
+    pub fn interface_version(&self) -> Option<&str> {
+        self.interface_version.as_deref()
+    }
+
+    /// SHA-256 of the component bytes, in hex.
+    pub fn hash(&self) -> &str {
+        &self.hash
+    }
+
+    /// A fresh controller for one agent, with its own store per episode.
+    pub fn controller(&self, limits: Limits) -> WasmController {
+        WasmController::new(self.clone(), limits)
+    }
+}
+
+/// Feeds `std::hash::Hash` output into SHA-256, to turn wasmtime's compatibility hash into a key.
+struct ShaHasher(Sha256);
+
+impl std::hash::Hasher for ShaHasher {
+    fn finish(&self) -> u64 {
+        0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        self.0.update(bytes);
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Component-model binary: magic, then version 0x0d and layer 1.
+const COMPONENT_HEADER: [u8; 8] = [0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00];
+
+impl Host {
+    /// Builds the engine with the sandbox settings and starts the epoch ticker thread.
+    pub fn new(config: HostConfig) -> Result<Self, HostError> {
+        let mut wasm = Config::new();
+        wasm.wasm_component_model(true)
+            .consume_fuel(true)
+            .epoch_interruption(true)
+            .cranelift_nan_canonicalization(true)
+            .relaxed_simd_deterministic(true)
+            .max_wasm_stack(config.max_wasm_stack);
+        let engine = Engine::new(&wasm).map_err(|e| HostError::Engine(e.to_string()))?;
+
+        let mut linker = Linker::new(&engine);
+        wasmtime_wasi::p2::add_to_linker_sync(&mut linker).map_err(|e| HostError::Engine(e.to_string()))?;
+        Agent::add_to_linker::<_, HasSelf<_>>(&mut linker, |s| s).map_err(|e| HostError::Engine(e.to_string()))?;
+
+        let mut hasher = ShaHasher(Sha256::new());
+        std::hash::Hash::hash(&engine.precompile_compatibility_hash(), &mut hasher);
+        let compat = hex(&hasher.0.finalize()[..8]);
+
+        spawn_ticker(&engine, config.epoch_tick);
+        Ok(Self { engine, linker: Arc::new(linker), config, compat, counters: Counters::default() })
+    }
+
+    /// How many loads hit or missed the disk cache so far.
+    pub fn cache_stats(&self) -> CacheStats {
+        CacheStats {
+            hits: self.counters.hits.load(Ordering::Relaxed),
+            misses: self.counters.misses.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Reads and loads an agent file; the file name (without extension) becomes its name.
+    pub fn load_file(&self, path: &Path) -> Result<Plugin, HostError> {
+        let bytes = std::fs::read(path).map_err(|source| HostError::Read { path: path.to_owned(), source })?;
+        let name =
+            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string());
+        self.load(&name, &bytes)
+    }
+
+    /// Loads component bytes: checks the header and the world, compiles or reads the cache, and
+    /// pre-instantiates against the sandbox linker.
+    pub fn load(&self, name: &str, bytes: &[u8]) -> Result<Plugin, HostError> {
+        let agent = name.to_owned();
+        if bytes.len() < 8 || bytes[..4] != COMPONENT_HEADER[..4] {
+            return Err(HostError::NotWasm { agent });
+        }
+        if bytes[4..8] != COMPONENT_HEADER[4..8] {
+            return Err(HostError::CoreModule { agent });
+        }
+        let hash = hex(&Sha256::digest(bytes));
+        let component = self.compile(name, bytes, &hash)?;
+        let interface_version = check_world(&self.engine, name, &component)?;
+        let instance_pre = self
+            .linker
+            .instantiate_pre(&component)
+            .map_err(|e| HostError::WrongWorld { agent: agent.clone(), missing: format!("{e:#}") })?;
+        let pre = AgentPre::new(instance_pre)
+            .map_err(|e| HostError::WrongWorld { agent: agent.clone(), missing: format!("{e:#}") })?;
+        Ok(Plugin { name: name.into(), pre, epoch_tick: self.config.epoch_tick, interface_version, hash: hash.into() })
+    }
+
+    fn compile(&self, name: &str, bytes: &[u8], hash: &str) -> Result<Component, HostError> {
+        let compile_error =
+            |e: wasmtime::Error| HostError::Compile { agent: name.to_owned(), message: format!("{e:#}") };
+        let Some(dir) = &self.config.cache_dir else {
+            self.counters.misses.fetch_add(1, Ordering::Relaxed);
+            return Component::new(&self.engine, bytes).map_err(compile_error);
+        };
+        let path = dir.join(format!("{hash}-{}.cwasm", self.compat));
+        if path.is_file()
+            && let Ok(component) = deserialize_cached(&self.engine, &path)
+        {
+            self.counters.hits.fetch_add(1, Ordering::Relaxed);
+            return Ok(component);
+        }
+        self.counters.misses.fetch_add(1, Ordering::Relaxed);
+        let component = Component::new(&self.engine, bytes).map_err(compile_error)?;
+        let artifact = component.serialize().map_err(compile_error)?;
+        let cache_error = |source| HostError::Cache { path: path.clone(), source };
+        std::fs::create_dir_all(dir).map_err(cache_error)?;
+        // Write then rename, so a concurrent reader never sees half an artifact.
+        let tmp = dir.join(format!("{hash}-{}.{}.tmp", self.compat, std::process::id()));
+        std::fs::write(&tmp, &artifact).map_err(cache_error)?;
+        std::fs::rename(&tmp, &path).map_err(cache_error)?;
+        Ok(component)
+    }
+}
+
+#[expect(
+    unsafe_code,
+    reason = "the file is named by our own hash and engine key and was written by `Host::compile`; \
+              we never deserialise artifacts from elsewhere"
+)]
+fn deserialize_cached(engine: &Engine, path: &Path) -> wasmtime::Result<Component> {
+    // SAFETY: only artifacts this host serialised land under this name in the cache folder.
+    unsafe { Component::deserialize_file(engine, path) }
+}
+
+/// The exports the `sds:agent/agent` world requires.
+const REQUIRED_EXPORTS: [&str; 3] = ["init", "act", "end-episode"];
+
+/// Checks exports and imports against the world; returns the interface version it imports.
+fn check_world(engine: &Engine, name: &str, component: &Component) -> Result<Option<String>, HostError> {
+    let ty = component.component_type();
+    let exports: Vec<(String, bool)> = ty
+        .exports(engine)
+        .map(|(n, item)| (n.to_owned(), matches!(item.ty, ComponentItem::ComponentFunc(_))))
+        .collect();
+    let mut problems = Vec::new();
+    for required in REQUIRED_EXPORTS {
+        match exports.iter().find(|(n, _)| n == required) {
+            None => problems.push(format!("missing export `{required}`")),
+            Some((_, false)) => problems.push(format!("export `{required}` is not a function")),
+            Some(_) => {}
+        }
+    }
+    let mut version = None;
+    for (import, _) in ty.imports(engine) {
+        if import == "log" || import.starts_with("wasi:") {
+            continue;
+        }
+        if let Some(v) = import.strip_prefix("sds:agent/types@") {
+            version = Some(format!("sds:agent@{v}"));
+            continue;
+        }
+        problems.push(format!("imports `{import}`, which the sandbox does not provide"));
+    }
+    if problems.is_empty() {
+        Ok(version)
+    } else {
+        let found: Vec<&str> = exports.iter().map(|(n, _)| n.as_str()).collect();
+        Err(HostError::WrongWorld {
+            agent: name.to_owned(),
+            missing: format!("{} (it exports: {})", problems.join(", "), found.join(", ")),
+        })
+    }
+}
+
+/// Increments the engine's epoch every `tick` until the engine is dropped.
+fn spawn_ticker(engine: &Engine, tick: Duration) {
+    let weak = engine.weak();
+    let spawned = std::thread::Builder::new().name("sds-epoch".into()).spawn(move || {
+        while let Some(engine) = weak.upgrade() {
+            engine.increment_epoch();
+            drop(engine);
+            std::thread::sleep(tick);
+        }
+    });
+    // Without the ticker the deadline never fires; fuel still bounds every call.
+    drop(spawned);
+}

@@ -1,0 +1,22 @@
+//! `sds-host`: runs Social Distancing Simulator agents as sandboxed WebAssembly components.
+//!
+//! The only crate that names wasmtime. A [`Host`] owns the engine (fuel, epoch backstop, NaN
+//! canonicalisation, stack cap) and an optional on-disk cache of compiled components;
+//! [`Host::load`] turns component bytes into a [`Plugin`], checked against the `sds:agent` world;
+//! [`Plugin::controller`] gives a [`WasmController`], an [`sds_core::agent::Controller`] with
+//! one fresh, capped store per episode.
+
+mod bindings;
+mod check;
+mod controller;
+mod convert;
+mod error;
+mod host;
+
+pub use check::{CheckOptions, CheckReport, check_agent};
+pub use controller::{Limits, LogLevel, LogLine, WasmController};
+pub use error::HostError;
+pub use host::{CacheStats, Host, HostConfig, Plugin};
+
+/// The interface this host speaks: the WIT package of `agents/wit/agent.wit`.
+pub const INTERFACE_VERSION: &str = "sds:agent@0.1.0";

@@ -1,0 +1,283 @@
+//! Small planar geometry: points, rectangles and the inflated static map with parry2d edge checks.
+
+use parry2d_f64::bounding_volume::Aabb;
+use parry2d_f64::math::Vector;
+use parry2d_f64::query::{Ray, RayCast};
+
+/// A point or vector in world pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct P2 {
+    /// x, pixels.
+    pub x: f64,
+    /// y, pixels (up).
+    pub y: f64,
+}
+
+impl P2 {
+    /// Builds a point.
+    pub const fn new(x: f64, y: f64) -> Self {
+        Self { x, y }
+    }
+
+    /// Euclidean length.
+    pub fn norm(self) -> f64 {
+        // Not `hypot`: glibc's careful hypot dominated RRT* profiles, and pixel values never overflow.
+        (self.x * self.x + self.y * self.y).sqrt()
+    }
+
+    /// Squared length.
+    pub fn norm2(self) -> f64 {
+        self.x * self.x + self.y * self.y
+    }
+
+    /// Distance to `o`.
+    pub fn dist(self, o: P2) -> f64 {
+        (o - self).norm()
+    }
+
+    /// Dot product.
+    pub fn dot(self, o: P2) -> f64 {
+        self.x * o.x + self.y * o.y
+    }
+
+    /// True when both coordinates are finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite()
+    }
+}
+
+impl std::ops::Add for P2 {
+    type Output = P2;
+    fn add(self, o: P2) -> P2 {
+        P2::new(self.x + o.x, self.y + o.y)
+    }
+}
+
+impl std::ops::Sub for P2 {
+    type Output = P2;
+    fn sub(self, o: P2) -> P2 {
+        P2::new(self.x - o.x, self.y - o.y)
+    }
+}
+
+impl std::ops::Mul<f64> for P2 {
+    type Output = P2;
+    fn mul(self, k: f64) -> P2 {
+        P2::new(self.x * k, self.y * k)
+    }
+}
+
+/// An axis-aligned rectangle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rect {
+    /// Lower-left corner.
+    pub min: P2,
+    /// Upper-right corner.
+    pub max: P2,
+}
+
+impl Rect {
+    /// Builds a rectangle from its lower-left corner and size.
+    pub fn from_xywh(x: f64, y: f64, w: f64, h: f64) -> Self {
+        Self { min: P2::new(x, y), max: P2::new(x + w, y + h) }
+    }
+
+    /// The rectangle grown by `r` on every side.
+    pub fn inflated(&self, r: f64) -> Rect {
+        Rect { min: P2::new(self.min.x - r, self.min.y - r), max: P2::new(self.max.x + r, self.max.y + r) }
+    }
+
+    /// The point of the rectangle nearest to `p` (`p` itself inside).
+    pub fn closest(&self, p: P2) -> P2 {
+        P2::new(p.x.clamp(self.min.x, self.max.x), p.y.clamp(self.min.y, self.max.y))
+    }
+
+    /// Distance from `p` to the rectangle (0 inside).
+    pub fn distance_to(&self, p: P2) -> f64 {
+        self.closest(p).dist(p)
+    }
+
+    /// True when `p` lies inside or on the border.
+    pub fn contains(&self, p: P2) -> bool {
+        p.x >= self.min.x && p.x <= self.max.x && p.y >= self.min.y && p.y <= self.max.y
+    }
+
+    fn aabb(&self) -> Aabb {
+        Aabb::new(Vector::new(self.min.x, self.min.y), Vector::new(self.max.x, self.max.y))
+    }
+}
+
+/// The three-rooms map of the paper as `(width, height, walls)`, for tests and benchmarks.
+pub fn three_rooms() -> (f64, f64, Vec<Rect>) {
+    (
+        600.0,
+        600.0,
+        vec![
+            Rect::from_xywh(0.0, 290.0, 240.0, 20.0),
+            Rect::from_xywh(360.0, 290.0, 240.0, 20.0),
+            Rect::from_xywh(290.0, 0.0, 20.0, 310.0),
+        ],
+    )
+}
+
+/// The static map as the planner sees it: walls grown by a clearance, and bounds shrunk by it.
+///
+/// Growing a rectangle by `c` (square corners) contains its Minkowski sum with a disc of radius `c`,
+/// so a centre path that avoids the grown walls keeps the disc clear of the real ones; the square
+/// corners cost a few pixels of optimality and make the free space a polygon, which is what the
+/// visibility graph needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obstacles {
+    /// World width in pixels.
+    pub width: f64,
+    /// World height in pixels.
+    pub height: f64,
+    /// The walls as given.
+    pub walls: Vec<Rect>,
+    /// Clearance the walls are grown by (the agent radius plus a margin).
+    pub clearance: f64,
+    /// The grown walls.
+    pub inflated: Vec<Rect>,
+    aabbs: Vec<Aabb>,
+}
+
+impl Obstacles {
+    /// Builds the planning map.
+    pub fn new(width: f64, height: f64, walls: Vec<Rect>, clearance: f64) -> Self {
+        let inflated: Vec<Rect> = walls.iter().map(|w| w.inflated(clearance)).collect();
+        let aabbs = inflated.iter().map(Rect::aabb).collect();
+        Self { width, height, walls, clearance, inflated, aabbs }
+    }
+
+    /// The rectangle the centre must stay in: the bounds shrunk by the clearance.
+    pub fn free_bounds(&self) -> Rect {
+        let c = self.clearance;
+        Rect { min: P2::new(c, c), max: P2::new(self.width - c, self.height - c) }
+    }
+
+    /// True when a centre at `p` keeps the clearance from every wall and bound.
+    pub fn point_free(&self, p: P2) -> bool {
+        p.is_finite() && self.free_bounds().contains(p) && !self.inflated.iter().any(|w| w.contains(p))
+    }
+
+    /// True when the straight centre path from `a` to `b` keeps the clearance everywhere.
+    ///
+    /// The free bounds are convex, so the segment stays inside them when its ends do; each grown
+    /// wall is tested by parry2d's ray-versus-box slab test after a cheap box overlap reject.
+    pub fn segment_free(&self, a: P2, b: P2) -> bool {
+        if !self.point_free(a) || !self.point_free(b) {
+            return false;
+        }
+        let (lo, hi) = (P2::new(a.x.min(b.x), a.y.min(b.y)), P2::new(a.x.max(b.x), a.y.max(b.y)));
+        let ray = Ray::new(Vector::new(a.x, a.y), Vector::new(b.x - a.x, b.y - a.y));
+        self.inflated.iter().zip(&self.aabbs).all(|(w, aabb)| {
+            let apart = hi.x < w.min.x || lo.x > w.max.x || hi.y < w.min.y || lo.y > w.max.y;
+            apart || !aabb.intersects_local_ray(&ray, 1.0)
+        })
+    }
+
+    /// The free point nearest to `p` (approximately: pushed out through the nearest faces), if any
+    /// lies within 100 px.
+    pub fn nearest_free(&self, p: P2) -> Option<P2> {
+        let b = self.free_bounds();
+        let mut q = b.closest(p);
+        for _ in 0..4 {
+            if self.point_free(q) {
+                return Some(q);
+            }
+            let inside: Vec<Rect> = self.inflated.iter().filter(|w| w.contains(q)).copied().collect();
+            for w in &inside {
+                let exits = [
+                    (q.x - w.min.x, P2::new(w.min.x - 1e-3, q.y)),
+                    (w.max.x - q.x, P2::new(w.max.x + 1e-3, q.y)),
+                    (q.y - w.min.y, P2::new(q.x, w.min.y - 1e-3)),
+                    (w.max.y - q.y, P2::new(q.x, w.max.y + 1e-3)),
+                ];
+                let inside: Vec<_> = exits.into_iter().filter(|(_, e)| b.contains(*e)).collect();
+                if let Some(&(_, e)) = inside.iter().min_by(|a, c| a.0.total_cmp(&c.0)) {
+                    q = e;
+                }
+            }
+        }
+        // Corners between walls: search rings instead.
+        (1..=100).flat_map(|r| (0..32).map(move |k| (r, k))).find_map(|(r, k)| {
+            let a = f64::from(k) * std::f64::consts::TAU / 32.0;
+            let c = p + P2::new(a.cos(), a.sin()) * f64::from(r);
+            self.point_free(c).then_some(c)
+        })
+    }
+
+    /// Distance from `p` to the nearest real wall or bound, with that wall's nearest point.
+    pub fn nearest_wall(&self, p: P2) -> (f64, P2) {
+        let mut best = (f64::INFINITY, p);
+        for w in &self.walls {
+            let q = w.closest(p);
+            let d = q.dist(p);
+            if d < best.0 {
+                best = (d, q);
+            }
+        }
+        for q in [P2::new(0.0, p.y), P2::new(self.width, p.y), P2::new(p.x, 0.0), P2::new(p.x, self.height)] {
+            let d = q.dist(p);
+            if d < best.0 {
+                best = (d, q);
+            }
+        }
+        best
+    }
+
+    /// Every real wall and bound within `reach` of `p`, as (distance, nearest point).
+    pub fn walls_near(&self, p: P2, reach: f64, out: &mut Vec<(f64, P2)>) {
+        out.clear();
+        for w in &self.walls {
+            let q = w.closest(p);
+            let d = q.dist(p);
+            if d < reach {
+                out.push((d, q));
+            }
+        }
+        for q in [P2::new(0.0, p.y), P2::new(self.width, p.y), P2::new(p.x, 0.0), P2::new(p.x, self.height)] {
+            let d = q.dist(p);
+            if d < reach {
+                out.push((d, q));
+            }
+        }
+    }
+}
+
+/// Length of a polyline.
+pub fn path_length(path: &[P2]) -> f64 {
+    path.windows(2).map(|w| w[0].dist(w[1])).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map() -> Obstacles {
+        let (w, h, walls) = three_rooms();
+        Obstacles::new(w, h, walls, 10.0)
+    }
+
+    #[test]
+    fn segment_through_wall_is_blocked() {
+        assert!(!map().segment_free(P2::new(100.0, 150.0), P2::new(150.0, 500.0)));
+    }
+
+    #[test]
+    fn segment_through_passage_is_free() {
+        assert!(map().segment_free(P2::new(265.0, 200.0), P2::new(265.0, 400.0)));
+    }
+
+    #[test]
+    fn grazing_the_grown_wall_counts_as_blocked() {
+        // The grown west wall ends at x = 250; a vertical segment on that line touches it.
+        assert!(!map().segment_free(P2::new(250.0, 200.0), P2::new(250.0, 400.0)));
+    }
+
+    #[test]
+    fn bounds_shrink_by_the_clearance() {
+        assert!(!map().point_free(P2::new(5.0, 100.0)));
+        assert!(map().point_free(P2::new(10.0, 100.0)));
+    }
+}

@@ -1,0 +1,18 @@
+//! Planning for sds agents: RRT* global paths, visibility-graph shortest paths, MPC local control
+//! and predictors of the other agents.
+//!
+//! Pure Rust with no dependency on the simulator or the SDK, so it builds natively (tests,
+//! benchmarks) and for `wasm32-wasip2` (bundled agents) alike. Units are the world's: pixels,
+//! ticks and degrees, y up.
+
+pub mod geometry;
+pub mod mpc;
+pub mod predict;
+pub mod rng;
+pub mod rrt_star;
+pub mod visibility;
+
+pub use geometry::{Obstacles, P2, Rect};
+pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, State};
+pub use predict::{ConstantVelocity, History, Prediction, Predictor, Seen, predictor_by_name};
+pub use rrt_star::{RrtConfig, RrtPath, RrtStar};

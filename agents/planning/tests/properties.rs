@@ -1,0 +1,148 @@
+//! Property tests of the planners: collision-free RRT* paths, monotone path length in the
+//! iteration count, MPC actions inside the bounds, and an MPC that never steers into a wall.
+
+use proptest::prelude::*;
+use sds_planning::geometry::{path_length, three_rooms};
+use sds_planning::mpc::{reference_along, unicycle_tick};
+use sds_planning::{
+    Mpc, MpcConfig, MpcProblem, Obstacles, P2, Prediction, Rect, RrtConfig, State, rrt_star, visibility,
+};
+
+fn rooms(clearance: f64) -> Obstacles {
+    let (w, h, walls) = three_rooms();
+    Obstacles::new(w, h, walls, clearance)
+}
+
+/// Independent of `segment_free`: samples the segment every 0.5 px against the raw walls.
+fn check_clear(map: &Obstacles, a: P2, b: P2) -> Result<(), TestCaseError> {
+    let n = (a.dist(b) / 0.5).ceil().max(1.0) as usize;
+    for k in 0..=n {
+        let p = a + (b - a) * (k as f64 / n as f64);
+        let gap = map.nearest_wall(p).0;
+        prop_assert!(gap >= map.clearance - 1e-6, "{p:?} is {gap} px from a wall on {a:?} -> {b:?}");
+    }
+    Ok(())
+}
+
+fn free_point() -> impl Strategy<Value = P2> {
+    (0f64..600.0, 0f64..600.0).prop_map(|(x, y)| P2::new(x, y))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn rrt_star_paths_are_collision_free(seed in any::<u64>(), start in free_point(), goal in free_point(), clearance in 5f64..16.0) {
+        let map = rooms(clearance);
+        prop_assume!(map.point_free(start) && map.point_free(goal));
+        let cfg = RrtConfig { iterations: 800, seed, ..RrtConfig::default() };
+        if let Some(path) = rrt_star::plan(&map, start, goal, &cfg) {
+            prop_assert_eq!(path.waypoints.first().copied(), Some(start));
+            prop_assert_eq!(path.waypoints.last().copied(), Some(goal));
+            for w in path.waypoints.windows(2) {
+                prop_assert!(map.segment_free(w[0], w[1]));
+                check_clear(&map, w[0], w[1])?;
+            }
+            for w in path.tree_path.windows(2) {
+                check_clear(&map, w[0], w[1])?;
+            }
+            let best = path_length(&visibility::shortest_path(&map, start, goal).expect("rrt* found one"));
+            prop_assert!(path.length >= best - 1e-6, "shorter than the shortest path: {} < {best}", path.length);
+        }
+    }
+
+    #[test]
+    fn more_iterations_never_give_a_longer_path(seed in any::<u64>(), n1 in 50usize..1500, extra in 0usize..1500) {
+        let map = rooms(10.0);
+        let (start, goal) = (P2::new(100.0, 150.0), P2::new(150.0, 500.0));
+        let short = rrt_star::plan(&map, start, goal, &RrtConfig { iterations: n1, seed, ..RrtConfig::default() });
+        let long = rrt_star::plan(&map, start, goal, &RrtConfig { iterations: n1 + extra, seed, ..RrtConfig::default() });
+        if let Some(short) = short {
+            let long = long.expect("a longer run keeps the shorter run's path");
+            prop_assert!(long.length <= short.length, "{} iterations: {}, {} iterations: {}", n1, short.length, n1 + extra, long.length);
+        }
+    }
+
+    #[test]
+    fn mpc_actions_stay_inside_the_bounds(
+        x in 20f64..580.0, y in 20f64..580.0, theta in -180f64..180.0,
+        refs in prop::collection::vec((-100f64..700.0, -100f64..700.0), 1..6),
+        others in prop::collection::vec((0f64..600.0, 0f64..600.0, -180f64..180.0, -2f64..2.0, -2f64..2.0), 0..12),
+        step in 1usize..20, q_c in 0f64..50.0, kappa in 0.1f64..3.0, w_track in 0f64..0.1,
+        last in (-2f64..2.0, -2f64..2.0),
+    ) {
+        let map = rooms(15.0);
+        let reference: Vec<P2> = refs.into_iter().map(|(a, b)| P2::new(a, b)).collect();
+        let horizon = 5 * step;
+        let predictions: Vec<Prediction> = others.iter().enumerate().map(|(i, &(ox, oy, ot, v, w))| {
+            let actions = vec![(v, w); horizon];
+            let positions = sds_planning::predict::rollout(State { x: ox, y: oy, theta: ot }, &actions);
+            Prediction { id: i as u32, radius: 10.0, actions, positions }
+        }).collect();
+        let mut mpc = Mpc::new(MpcConfig { step, q_c, kappa, w_track, ..MpcConfig::default() });
+        let problem = MpcProblem { state: State { x, y, theta }, last_action: last, radius: 10.0, reference: &reference, map: &map, others: &predictions };
+        for _ in 0..2 {
+            let out = mpc.solve(&problem);
+            let inside = |(v, w): (f64, f64)| v.abs() <= 2.0 && w.abs() <= 2.0;
+            prop_assert!(inside(out.action), "{:?}", out.action);
+            prop_assert!(out.plan.iter().all(|&a| inside(a)), "{:?}", out.plan);
+        }
+    }
+
+    #[test]
+    fn mpc_never_steers_into_a_corridor_wall(
+        x in 100f64..400.0, y in 288f64..312.0, theta in -180f64..180.0,
+        target in (-200f64..800.0, -200f64..800.0),
+        oncoming in prop::option::of((0f64..600.0, 280f64..320.0, -2f64..2.0)),
+    ) {
+        // A 50 px corridor along x, between two solid blocks.
+        let walls = vec![Rect::from_xywh(0.0, 0.0, 600.0, 275.0), Rect::from_xywh(0.0, 325.0, 600.0, 275.0)];
+        let map = Obstacles::new(600.0, 600.0, walls, 15.0);
+        let path = vec![P2::new(x, y), P2::new(target.0, target.1)];
+        let mut mpc = Mpc::new(MpcConfig::default());
+        let mut s = State { x, y, theta };
+        let mut last = (0.0, 0.0);
+        let mut cursor = 0;
+        let mut other = oncoming.map(|(ox, oy, v)| State { x: ox, y: oy, theta: if v > 0.0 { 0.0 } else { 180.0 } });
+        for tick in 0..90 {
+            let reference = reference_along(&path, P2::new(s.x, s.y), &mut cursor, 24.0, 5);
+            let predictions: Vec<Prediction> = other.iter().map(|o| {
+                let v = oncoming.map_or(0.0, |c| c.2.abs());
+                let actions = vec![(v, 0.0); 60];
+                Prediction { id: 1, radius: 10.0, positions: sds_planning::predict::rollout(*o, &actions), actions }
+            }).collect();
+            let problem = MpcProblem { state: s, last_action: last, radius: 10.0, reference: &reference, map: &map, others: &predictions };
+            let out = mpc.solve(&problem);
+            last = out.action;
+            s = unicycle_tick(s, out.action.0, out.action.1);
+            let gap = map.nearest_wall(P2::new(s.x, s.y)).0;
+            prop_assert!(gap >= 10.0, "tick {tick}: {gap} px from a wall at {s:?} (action {:?})", out.action);
+            other = other.map(|o| unicycle_tick(o, oncoming.map_or(0.0, |c| c.2.abs()), 0.0));
+        }
+    }
+}
+
+#[test]
+fn reference_points_walk_along_the_path_and_stop_at_its_end() {
+    let path = [P2::new(0.0, 0.0), P2::new(30.0, 0.0), P2::new(30.0, 40.0)];
+    let mut cursor = 0;
+    let refs = reference_along(&path, P2::new(5.0, 3.0), &mut cursor, 20.0, 4);
+    let expected = [P2::new(25.0, 0.0), P2::new(30.0, 15.0), P2::new(30.0, 35.0), P2::new(30.0, 40.0)];
+    for (r, e) in refs.iter().zip(expected) {
+        assert!(r.dist(e) < 1e-9, "{refs:?}");
+    }
+}
+
+#[test]
+fn rrt_star_2000_iterations_on_three_rooms_is_within_5_percent_of_the_shortest_path() {
+    let map = rooms(10.0);
+    let (start, goal) = (P2::new(100.0, 150.0), P2::new(150.0, 500.0));
+    let best = path_length(&visibility::shortest_path(&map, start, goal).expect("connected"));
+    let mut ratios: Vec<f64> = (0..15)
+        .map(|seed| {
+            rrt_star::plan(&map, start, goal, &RrtConfig { seed, ..RrtConfig::default() }).expect("found").length / best
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    assert!(ratios[7] <= 1.05, "median ratio {}: {ratios:?}", ratios[7]);
+}

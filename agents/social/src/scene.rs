@@ -1,0 +1,212 @@
+//! The brain's own plain input and output types, independent of the SDK and of the simulator.
+
+use crate::geom::{Rect, Vec2};
+
+/// Position in pixels and heading in degrees (counter-clockwise from +x).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Pose {
+    /// x in pixels.
+    pub x: f64,
+    /// y in pixels, growing north.
+    pub y: f64,
+    /// Heading in degrees, in [-180, 180).
+    pub theta: f64,
+}
+
+impl Pose {
+    /// Builds a pose.
+    pub const fn new(x: f64, y: f64, theta: f64) -> Self {
+        Self { x, y, theta }
+    }
+
+    /// The position part.
+    pub fn position(self) -> Vec2 {
+        Vec2::new(self.x, self.y)
+    }
+}
+
+/// What kind of goal the agent pursues.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GoalKind {
+    /// Reach the blue gem.
+    BlueGem,
+    /// Reach the green gem.
+    GreenGem,
+    /// Reach the red gem.
+    RedGem,
+    /// Keep everyone far away for a while.
+    Isolate,
+    /// Stay close to someone, without touching, for a while.
+    Socialize,
+    /// Reach a given point.
+    Point,
+}
+
+/// A goal and its target where it has one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// The kind of goal.
+    pub kind: GoalKind,
+    /// The target point, if the goal names one.
+    pub target: Option<Vec2>,
+}
+
+/// Gem colours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GemColor {
+    /// Blue.
+    Blue,
+    /// Green.
+    Green,
+    /// Red.
+    Red,
+}
+
+/// A gem on the map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gem {
+    /// Its colour.
+    pub color: GemColor,
+    /// Its centre.
+    pub position: Vec2,
+}
+
+/// The static map: bounds `[0, width] x [0, height]` block like walls.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapInfo {
+    /// World width in pixels.
+    pub width: f64,
+    /// World height in pixels.
+    pub height: f64,
+    /// Solid axis-aligned walls.
+    pub walls: Vec<Rect>,
+    /// Gems.
+    pub gems: Vec<Gem>,
+}
+
+impl MapInfo {
+    /// The paper's default map, `three_rooms`.
+    pub fn three_rooms() -> Self {
+        Self {
+            width: 600.0,
+            height: 600.0,
+            walls: vec![
+                Rect::from_xywh(0.0, 290.0, 240.0, 20.0),
+                Rect::from_xywh(360.0, 290.0, 240.0, 20.0),
+                Rect::from_xywh(290.0, 0.0, 20.0, 310.0),
+            ],
+            gems: vec![
+                Gem { color: GemColor::Green, position: Vec2::new(150.0, 500.0) },
+                Gem { color: GemColor::Blue, position: Vec2::new(70.0, 220.0) },
+                Gem { color: GemColor::Red, position: Vec2::new(520.0, 80.0) },
+            ],
+        }
+    }
+
+    /// Distance from `p` to the nearest wall or bound (negative outside the bounds).
+    pub fn clearance(&self, p: Vec2) -> f64 {
+        let bounds = (p.x).min(self.width - p.x).min(p.y).min(self.height - p.y);
+        self.walls.iter().map(|w| w.distance_to(p)).fold(bounds, f64::min)
+    }
+
+    /// Where the gem of `color` lies, if the map has one.
+    pub fn gem(&self, color: GemColor) -> Option<Vec2> {
+        self.gems.iter().find(|g| g.color == color).map(|g| g.position)
+    }
+}
+
+/// When goals count as reached; distances are centre to centre in pixels, holds in ticks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rules {
+    /// A target is reached when the centre is this close.
+    pub reach_distance: f64,
+    /// Isolate: nearest other at least this far...
+    pub isolate_distance: f64,
+    /// ...for this many ticks.
+    pub isolate_hold: u32,
+    /// Socialize: some other at most this far, without contact...
+    pub socialize_distance: f64,
+    /// ...for this many ticks.
+    pub socialize_hold: u32,
+    /// The social-distancing threshold the metrics use.
+    pub personal_space: f64,
+}
+
+impl Default for Rules {
+    fn default() -> Self {
+        Self {
+            reach_distance: 15.0,
+            isolate_distance: 150.0,
+            isolate_hold: 180,
+            socialize_distance: 50.0,
+            socialize_hold: 180,
+            personal_space: 40.0,
+        }
+    }
+}
+
+/// Everything the brain is told once, before the first tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setup {
+    /// Own disc radius in pixels.
+    pub radius: f64,
+    /// The goal at spawn.
+    pub goal: Goal,
+    /// The static map.
+    pub map: MapInfo,
+    /// Goal rules.
+    pub rules: Rules,
+    /// Seed for personal variation and noise.
+    pub seed: u64,
+}
+
+/// What another agent did last tick, as far as the observation says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LastMotion {
+    /// A unicycle command (px/tick, deg/tick).
+    Unicycle {
+        /// Forward speed.
+        v_p: f64,
+        /// Turn rate.
+        v_r: f64,
+    },
+    /// A grid move, as its displacement in pixels.
+    Grid(Vec2),
+}
+
+/// Another agent as seen this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Other {
+    /// Its id, stable over the episode.
+    pub id: u32,
+    /// Its pose.
+    pub pose: Pose,
+    /// Its last action, if known.
+    pub last: Option<LastMotion>,
+    /// Its disc radius.
+    pub radius: f64,
+    /// True for a replay of an earlier player, which will not yield.
+    pub ghost: bool,
+}
+
+/// What the brain sees at the start of a tick.
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    /// Tick number.
+    pub tick: u64,
+    /// Own pose.
+    pub pose: Pose,
+    /// Own current goal (it may change during an episode).
+    pub goal: Goal,
+    /// Everyone else.
+    pub others: &'a [Other],
+}
+
+/// The unicycle command the brain answers with; both parts lie in [-2, 2].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    /// Forward speed in px/tick.
+    pub v_p: f64,
+    /// Turn rate in deg/tick.
+    pub v_r: f64,
+}

@@ -1,0 +1,91 @@
+//! The binary as a user runs it: headless runs, custom agents dropped in, agent checks, bad input.
+
+#![expect(clippy::unwrap_used, reason = "test helpers fail loudly on unexpected errors")]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn sds(data: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sds")).arg("--data-dir").arg(data).args(args).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+#[test]
+fn run_twice_writes_byte_identical_json() {
+    let d = tempfile::tempdir().unwrap();
+    let (a, b) = (d.path().join("a.json"), d.path().join("b.json"));
+    for f in [&a, &b] {
+        let o = sds(d.path(), &["run", "mixed_rooms", "--episodes", "2", "--seed", "5", "--json", f.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains("talker-1"), "{}", text(&o));
+    }
+    let ja = std::fs::read(&a).unwrap();
+    assert_eq!(ja, std::fs::read(&b).unwrap());
+    let report: serde_json::Value = serde_json::from_slice(&ja).unwrap();
+    assert_eq!(report["format"], "sds-run");
+    assert_eq!(report["runs"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn a_custom_agent_built_from_the_sdk_runs_through_sds_run() {
+    let d = tempfile::tempdir().unwrap();
+    let wasm = d.path().join("my_agent.wasm");
+    std::fs::write(&wasm, sds_bundled::bundled("example").unwrap()).unwrap();
+    let spec = format!("seeker={}", wasm.display());
+    let o = sds(
+        d.path(),
+        &["run", "mixed_rooms", "--seed", "2", "--agent", &spec, "--json", d.path().join("r.json").to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(d.path().join("r.json")).unwrap()).unwrap();
+    let seeker = &report["runs"][0]["agents"][0];
+    assert_eq!(seeker["agent"], "seeker");
+    assert_eq!(seeker["faults"], 0, "{seeker}");
+    assert!(seeker["path_length"].as_f64().unwrap() > 10.0, "the custom agent moved: {seeker}");
+
+    let check = sds(d.path(), &["agent", "check", wasm.to_str().unwrap()]);
+    assert!(check.status.success(), "{}", text(&check));
+    assert!(text(&check).contains("sds:agent@0.1.0"), "{}", text(&check));
+}
+
+#[test]
+fn bad_inputs_get_clear_errors_and_no_panic() {
+    let d = tempfile::tempdir().unwrap();
+    let junk = d.path().join("junk.wasm");
+    std::fs::write(&junk, b"not wasm at all").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["run".into(), "no_such_scenario".into()], "no bundled scenario `no_such_scenario`"),
+        (vec!["agent".into(), "check".into(), junk.display().to_string()], "not a webassembly file"),
+        (
+            vec!["run".into(), "mixed_rooms".into(), "--agent".into(), format!("seeker={}", junk.display())],
+            "not a webassembly file",
+        ),
+        (vec!["run".into(), "mixed_rooms".into(), "--agent".into(), "oops".into()], "expected NAME=FILE.wasm"),
+        (vec!["replay".into(), "empty_room".into()], "neither a recording file nor a room"),
+    ];
+    for (args, want) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = sds(d.path(), &args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let t = text(&o);
+        assert!(t.contains(want), "{args:?}: want {want:?} in:\n{t}");
+        assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+    }
+}
+
+#[test]
+fn generated_rooms_replay_as_ghosts() {
+    let d = tempfile::tempdir().unwrap();
+    let o = sds(d.path(), &["rooms", "generate", "--room", "lab", "--players", "3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let list = sds(d.path(), &["rooms", "list"]);
+    assert!(text(&list).contains("lab") && text(&list).contains("3 runs"), "{}", text(&list));
+    let o =
+        sds(d.path(), &["run", "three_rooms", "--room", "lab", "--json", d.path().join("g.json").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(d.path().join("g.json")).unwrap()).unwrap();
+    assert_eq!(report["ghosts"], 3);
+}
