@@ -106,6 +106,7 @@ impl Episode {
         let map = Arc::new(scenario.map.clone());
         let mut placed: Vec<(Vec2, f64)> =
             ghosts.iter().filter_map(|g| g.frame_at(0).map(|f| (f.pose.position(), g.agent.radius))).collect();
+        let ghost_count = placed.len();
         let mut live = Vec::new();
         let mut setups = Vec::new();
         for (slot, spec) in scenario.agents.iter().enumerate() {
@@ -117,7 +118,10 @@ impl Episode {
             };
             let pose = match &spec.spawn {
                 Spawn::At(pose) => {
-                    if !clear(pose.position(), &placed) {
+                    // A fixed start is the scenario's word: it must be clear of walls and of the
+                    // other live agents, but a ghost passing there at tick 0 is just an early contact.
+                    let live_only = &placed[ghost_count..];
+                    if !clear(pose.position(), live_only) {
                         return Err(SpawnError::Overlap { agent: spec.name.clone(), x: pose.x, y: pose.y });
                     }
                     *pose

@@ -41,11 +41,17 @@ impl Agents {
 
     fn plugin(&self, setup: &Setup) -> Result<Plugin> {
         let name = &setup.config.name;
-        let file =
-            self.overrides.get(name).or_else(|| self.overrides.get(&setup.kind)).cloned().or_else(|| {
-                is_path(&setup.kind).then(|| self.base.as_deref().unwrap_or(Path::new(".")).join(&setup.kind))
-            });
-        let key = file.as_ref().map_or_else(|| setup.kind.clone(), |f| f.display().to_string());
+        let chosen = self.overrides.get(name).or_else(|| self.overrides.get(&setup.kind));
+        // An override may name another bundled agent instead of a file.
+        let kind = match chosen {
+            Some(o) if !is_path(&o.to_string_lossy()) => o.to_string_lossy().into_owned(),
+            _ => setup.kind.clone(),
+        };
+        let file = chosen
+            .filter(|o| is_path(&o.to_string_lossy()))
+            .cloned()
+            .or_else(|| is_path(&kind).then(|| self.base.as_deref().unwrap_or(Path::new(".")).join(&kind)));
+        let key = file.as_ref().map_or_else(|| kind.clone(), |f| f.display().to_string());
         let mut plugins = self.plugins.lock().map_err(|_| anyhow::anyhow!("agent cache poisoned"))?;
         if let Some(p) = plugins.get(&key) {
             return Ok(p.clone());
@@ -55,14 +61,13 @@ impl Agents {
                 self.host.load_file(&path).with_context(|| format!("agent `{name}`: loading {}", path.display()))?
             }
             None => {
-                let bytes = sds_bundled::bundled(&setup.kind).ok_or_else(|| {
+                let bytes = sds_bundled::bundled(&kind).ok_or_else(|| {
                     anyhow::anyhow!(
-                        "agent `{name}`: unknown kind `{}` (bundled: {}; or give a path to a .wasm file)",
-                        setup.kind,
+                        "agent `{name}`: unknown kind `{kind}` (bundled: {}; or give a path to a .wasm file)",
                         sds_bundled::names().join(", ")
                     )
                 })?;
-                self.host.load(&setup.kind, bytes)?
+                self.host.load(&kind, bytes)?
             }
         };
         plugins.insert(key, plugin.clone());
@@ -77,7 +82,7 @@ impl Agents {
     }
 }
 
-/// Parses `NAME=FILE.wasm` pairs given with `--agent`.
+/// Parses `NAME=FILE.wasm` (or `NAME=KIND`, a bundled agent) pairs given with `--agent`.
 pub fn parse_overrides(pairs: &[String]) -> Result<BTreeMap<String, PathBuf>> {
     pairs
         .iter()

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use sds_core::episode::Episode;
 use sds_core::goal::GoalKind;
 use sds_core::recording::Recording;
-use sds_core::scenario::{AgentSpec, GoalSpec, Scenario};
+use sds_core::scenario::{AgentSpec, GoalSpec, Scenario, Spawn};
 
 use crate::app::{App, Mode};
 use crate::catalog::Loaded;
@@ -19,12 +19,25 @@ pub const SEED_PLAYERS: usize = 8;
 
 /// The scenario as one player sees it: the human's entry becomes `kind` (for seeding rooms).
 fn single_player(scenario: &Scenario, kind: &str) -> Scenario {
-    let spec = scenario.agents.iter().find(|a| a.human).or(scenario.agents.first()).cloned().map(|a| AgentSpec {
-        kind: kind.into(),
-        human: false,
-        goal: GoalSpec::Random,
-        name: format!("{kind}-player"),
-        ..a
+    let spec = scenario.agents.iter().find(|a| a.human).or(scenario.agents.first()).cloned().map(|a| {
+        // Players come one after another, so a fixed start would sit on the previous player's
+        // ghost: each draws a free spot in the room of that start instead.
+        let spawn = match &a.spawn {
+            Spawn::At(p) => scenario.map.room_at(p.position()).map_or(a.spawn.clone(), |r| Spawn::Region {
+                area: r.area,
+                heading: None,
+                room: Some(r.name.clone()),
+            }),
+            other => other.clone(),
+        };
+        AgentSpec {
+            kind: kind.into(),
+            human: false,
+            goal: GoalSpec::Random,
+            name: format!("{kind}-player"),
+            spawn,
+            ..a
+        }
     });
     Scenario { agents: spec.into_iter().collect(), ..scenario.clone() }
 }
