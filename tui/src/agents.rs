@@ -92,3 +92,20 @@ pub fn parse_overrides(pairs: &[String]) -> Result<BTreeMap<String, PathBuf>> {
         })
         .collect()
 }
+
+/// Rewrites the kinds of the agents an override names (by agent name or by kind), so that
+/// recordings and metrics say which agent really played. File paths become absolute, because
+/// they were given relative to the working directory, not to the scenario.
+pub fn apply_overrides(scenario: &mut sds_core::scenario::Scenario, overrides: &BTreeMap<String, PathBuf>) {
+    for spec in scenario.agents.iter_mut() {
+        let hit = overrides.get(&spec.name).or_else(|| overrides.get(&spec.kind));
+        if let Some(o) = hit {
+            let text = o.to_string_lossy();
+            spec.kind = if is_path(&text) {
+                std::path::absolute(o).unwrap_or_else(|_| o.clone()).display().to_string()
+            } else {
+                text.into_owned()
+            };
+        }
+    }
+}

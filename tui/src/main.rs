@@ -135,7 +135,7 @@ enum RoomsCommand {
 }
 
 fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions, overrides: &Overrides) -> Result<()> {
-    let loaded = catalog::load(scenario)?;
+    let loaded = load(scenario, overrides)?;
     let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
     let factory = |s: &sds_core::episode::Setup| agents.controller(s);
     loop {
@@ -157,6 +157,13 @@ fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions, overrides
 }
 
 type Overrides = std::collections::BTreeMap<String, PathBuf>;
+
+/// Loads a scenario with the `--agent` overrides applied.
+fn load(scenario: &str, overrides: &Overrides) -> Result<catalog::Loaded> {
+    let mut loaded = catalog::load(scenario)?;
+    sds::agents::apply_overrides(&mut loaded.scenario, overrides);
+    Ok(loaded)
+}
 
 fn check_agent(file: &std::path::Path, ticks: u64) -> Result<bool> {
     let options = sds_host::CheckOptions { ticks, ..sds_host::CheckOptions::default() };
@@ -218,7 +225,7 @@ fn main() -> Result<()> {
             play(&store, &scenario, play::PlayOptions { room, goal, seed }, &overrides)?;
         }
         Some(Command::Watch { scenario, room, seed }) => {
-            let loaded = catalog::load(&scenario)?;
+            let loaded = load(&scenario, &overrides)?;
             let room = room.or_else(|| loaded.scenario.ghosts.clone());
             let room = room.filter(|r| store.recording_files(r).is_ok_and(|f| !f.is_empty()));
             let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
@@ -246,14 +253,14 @@ fn main() -> Result<()> {
             }
         }
         Some(Command::Rooms { command: RoomsCommand::Generate { room, players, scenario, agent, seed } }) => {
-            let loaded = catalog::load(&scenario)?;
+            let loaded = load(&scenario, &overrides)?;
             let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
             let factory = |s: &sds_core::episode::Setup| agents.controller(s);
             let saved = play::generate_room(&store, &room, &loaded, &agent, players, seed, &factory)?;
             println!("added {} runs to room {room} in {}", saved.len(), store.root().display());
         }
         Some(Command::Run { scenario, episodes, seed, json, room, no_ghosts }) => {
-            let loaded = catalog::load(&scenario)?;
+            let loaded = load(&scenario, &overrides)?;
             let room = if no_ghosts { None } else { room.or_else(|| loaded.scenario.ghosts.clone()) };
             let ghosts = load_ghosts(&store, room.as_deref())?;
             let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;

@@ -44,7 +44,19 @@ fn a_custom_agent_built_from_the_sdk_runs_through_sds_run() {
     let seeker = &report["runs"][0]["agents"][0];
     assert_eq!(seeker["agent"], "seeker");
     assert_eq!(seeker["faults"], 0, "{seeker}");
+    assert!(
+        seeker["kind"].as_str().unwrap().ends_with("my_agent.wasm"),
+        "metrics name the agent that played: {seeker}"
+    );
     assert!(seeker["path_length"].as_f64().unwrap() > 10.0, "the custom agent moved: {seeker}");
+
+    let swapped = sds(
+        d.path(),
+        &["run", "mixed_rooms", "--agent", "seeker=social", "--json", d.path().join("s.json").to_str().unwrap()],
+    );
+    assert!(swapped.status.success(), "{}", text(&swapped));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(d.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(report["runs"][0]["agents"][0]["kind"], "social");
 
     let check = sds(d.path(), &["agent", "check", wasm.to_str().unwrap()]);
     assert!(check.status.success(), "{}", text(&check));
