@@ -15,7 +15,7 @@ struct Cli {
     /// Where rooms of recorded runs live (default: the platform data directory, e.g. ~/.local/share/sds).
     #[arg(long, global = true)]
     data_dir: Option<PathBuf>,
-    /// Replace an agent kind or an agent's name with a custom component: `NAME=FILE.wasm` (repeatable).
+    /// Replace an agent (by name or kind) with a component file or a bundled agent: `NAME=FILE.wasm` or `NAME=KIND` (repeatable).
     #[arg(long = "agent", global = true, value_name = "NAME=FILE.wasm")]
     agents: Vec<String>,
     #[command(subcommand)]
@@ -55,6 +55,8 @@ enum Command {
         /// A recording (.json) or a room name.
         target: String,
     },
+    /// Run a tournament of agents over scenarios and seeds (docs/TOURNAMENTS.md).
+    Tournament(sds::tournament::Args),
     /// Work with agent components.
     Agent {
         #[command(subcommand)]
@@ -236,6 +238,10 @@ fn main() -> Result<()> {
         Some(Command::Replay { target }) => {
             let mut app = play::replay_session(&store, &target)?;
             term::run(&mut app, &mut |_| None)?;
+        }
+        Some(Command::Tournament(args)) => {
+            let agents = sds::agents::Agents::new(None, overrides.clone())?;
+            sds::tournament::main(args, &store, &|s: &sds_core::episode::Setup| agents.controller(s))?;
         }
         Some(Command::Agent { command: AgentCommand::Check { file, ticks } }) => {
             if !check_agent(&file, ticks)? {

@@ -289,4 +289,7 @@ fn statistics_match_known_values() {
     let e = stats::bootstrap_mean(&xs, 4000, 1);
     assert!((e.lo - 44.81).abs() < 0.4 && (e.hi - 56.19).abs() < 0.4, "{e:?}");
     assert!((stats::quantile(&[1.0, 2.0, 3.0, 4.0], 0.25) - 1.75).abs() < 1e-12);
+    // Sign-flip test, exact: five positive differences reach |mean| only all-plus or all-minus.
+    assert_eq!(stats::sign_flip_p(&[1.0, 2.0, 3.0, 4.0, 5.0], 1000, 1), 2.0 / 32.0);
+    assert_eq!(stats::paired_bootstrap(&[-16.27, -0.27], 1000, 1).p, 0.5);
 }

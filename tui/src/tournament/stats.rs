@@ -1,5 +1,5 @@
 //! Tournament statistics: seeded bootstrap intervals, McNemar's exact and mid-p tests on paired
-//! success, and a paired bootstrap on differences.
+//! success, and a paired bootstrap with a sign-flip test on differences.
 //!
 //! Resampling draws from the project's frozen RNG with a seed derived from the tournament, so the
 //! same results give the same intervals on every machine and every run.
@@ -109,7 +109,7 @@ pub fn mcnemar(pairs: &[(bool, bool)]) -> McNemar {
     McNemar { pairs: pairs.len(), a_only, b_only, p_exact, p_mid }
 }
 
-/// A paired difference (A minus B) with a bootstrap interval and p-value.
+/// A paired difference (A minus B) with a bootstrap interval and a p-value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PairedDiff {
     /// Pairs.
@@ -120,31 +120,48 @@ pub struct PairedDiff {
     pub lo: f64,
     /// 97.5% bootstrap quantile.
     pub hi: f64,
-    /// Two-sided p-value of "no difference" (`null` below two pairs).
+    /// Two-sided p-value of "no difference", from the paired sign-flip test (`null` with no pairs).
     pub p: f64,
 }
 
-/// Paired bootstrap on differences `d = a - b`.
+/// Pairs up to which the sign-flip test enumerates all 2^n sign patterns.
+const EXACT_FLIPS: usize = 16;
+
+/// Two-sided p-value of the paired sign-flip (permutation) test of mean difference zero.
 ///
-/// The p-value resamples the differences shifted to mean zero (the null hypothesis), and counts
-/// resampled means at least as far from zero as the observed one, with the usual `+1` so that it
-/// is never zero: `p = (1 + #{|mean* - mean| >= |mean|}) / (B + 1)`.
-pub fn paired_bootstrap(diffs: &[f64], resamples: u32, seed: u64) -> PairedDiff {
+/// Under the null, each difference is as likely negative as positive, so flipping signs gives
+/// the null distribution of the mean. It is exact for any number of pairs, where a bootstrap
+/// test is not: with two pairs a shifted bootstrap can report p < 0.001, the sign-flip test
+/// gives 0.5. Exact enumeration up to [`EXACT_FLIPS`] pairs, `resamples` random patterns beyond
+/// (with the `+1` that keeps a Monte Carlo p-value valid).
+pub fn sign_flip_p(diffs: &[f64], resamples: u32, seed: u64) -> f64 {
     let n = diffs.len();
-    match n {
-        0 => PairedDiff { n, mean: f64::NAN, lo: f64::NAN, hi: f64::NAN, p: f64::NAN },
-        1 => PairedDiff { n, mean: diffs[0], lo: f64::NEG_INFINITY, hi: f64::INFINITY, p: f64::NAN },
-        _ => {
-            let mean = diffs.iter().sum::<f64>() / n as f64;
-            let means = resampled_means(diffs, resamples, seed);
-            // A shifted resample's mean is the plain resample's mean minus `mean`; scale the
-            // tolerance so rounding never counts a zero difference as extreme or not.
-            let tol = 1e-12 * mean.abs().max(1.0);
-            let extreme = means.iter().filter(|&&m| (m - mean).abs() >= mean.abs() - tol).count();
-            let p = (1 + extreme) as f64 / (f64::from(resamples) + 1.0);
-            PairedDiff { n, mean, lo: quantile(&means, 0.025), hi: quantile(&means, 0.975), p: p.min(1.0) }
-        }
+    if n == 0 {
+        return f64::NAN;
     }
+    let observed = diffs.iter().sum::<f64>().abs();
+    // Sums that equal the observed one up to rounding count as at least as extreme.
+    let tol = 1e-9 * diffs.iter().map(|d| d.abs()).sum::<f64>().max(1e-300);
+    let extreme = |signs: &mut dyn FnMut(usize) -> bool| {
+        let s: f64 = diffs.iter().enumerate().map(|(i, d)| if signs(i) { -d } else { *d }).sum();
+        s.abs() >= observed - tol
+    };
+    if n <= EXACT_FLIPS {
+        let total = 1u64 << n;
+        let count = (0..total).filter(|mask| extreme(&mut |i| mask >> i & 1 == 1)).count();
+        count as f64 / total as f64
+    } else {
+        let mut rng = Rng::new(seed);
+        let count = (0..resamples).filter(|_| extreme(&mut |_| rng.next_u64() >> 63 == 1)).count();
+        (1 + count) as f64 / (f64::from(resamples) + 1.0)
+    }
+}
+
+/// Paired comparison of differences `d = a - b`: the mean, its 95% percentile-bootstrap interval
+/// (resampling pairs), and the sign-flip p-value.
+pub fn paired_bootstrap(diffs: &[f64], resamples: u32, seed: u64) -> PairedDiff {
+    let e = bootstrap_mean(diffs, resamples, seed);
+    PairedDiff { n: e.n, mean: e.mean, lo: e.lo, hi: e.hi, p: sign_flip_p(diffs, resamples, seed ^ 0x5349_474E) }
 }
 
 #[cfg(test)]
@@ -221,6 +238,11 @@ mod tests {
         close(d.mean, 1.2, 1e-12);
         close(d.p, 1.0 / 2001.0, 1e-15);
         assert!(d.lo > 1.1 && d.hi < 1.3, "{d:?}");
+        // Two pairs: of the four sign patterns, two give a mean at least as far from zero.
+        close(paired_bootstrap(&[-16.27, -0.27], 2000, 5).p, 0.5, 1e-15);
+        // Five pairs all positive: only all-plus and all-minus are as extreme, p = 2/32.
+        close(sign_flip_p(&[1.0, 2.0, 3.0, 4.0, 5.0], 2000, 5), 0.0625, 1e-15);
+        assert_eq!(sign_flip_p(&[3.0], 2000, 5), 1.0);
         let null: Vec<f64> = (0..40).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
         let d = paired_bootstrap(&null, 2000, 5);
         assert_eq!(d.mean, 0.0);
@@ -232,6 +254,6 @@ mod tests {
         assert!(p > 0.2 && p < 0.45, "{p}");
         let big: Vec<f64> = noise.iter().map(|x| x + 0.25).collect();
         assert!(paired_bootstrap(&big, 4000, 9).p < 0.03);
-        assert!(paired_bootstrap(&[1.0], 100, 1).p.is_nan());
+        assert!(paired_bootstrap(&[], 100, 1).p.is_nan());
     }
 }
