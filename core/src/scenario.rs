@@ -27,11 +27,17 @@ pub struct ScenarioError {
     pub message: String,
 }
 
-fn error_at(file: &str, src: &str, span: Option<Range<usize>>, message: String) -> ScenarioError {
+/// The 1-based (line, column) where `span` starts in `src`; the start of the file for no span.
+pub fn line_column(src: &str, span: Option<Range<usize>>) -> (usize, usize) {
     let offset = span.map_or(0, |s| s.start).min(src.len());
     let before = &src[..offset];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+fn error_at(file: &str, src: &str, span: Option<Range<usize>>, message: String) -> ScenarioError {
+    let (line, column) = line_column(src, span);
     ScenarioError { file: file.to_string(), line, column, message }
 }
 

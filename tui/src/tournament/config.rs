@@ -36,10 +36,7 @@ pub struct Pos {
 }
 
 fn pos_of(src: &str, span: Option<Range<usize>>) -> Pos {
-    let offset = span.map_or(0, |s| s.start).min(src.len());
-    let before = &src[..offset];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    let (line, column) = sds_core::scenario::line_column(src, span);
     Pos { line, column }
 }
 
