@@ -146,11 +146,11 @@ pub fn table(report: &RunReport) -> String {
         "min dist px",
         "in personal space s",
     ];
-    let rows: Vec<[String; 11]> = report
+    let rows: Vec<Vec<String>> = report
         .summary
         .iter()
         .map(|s| {
-            [
+            vec![
                 s.agent.clone(),
                 s.kind.clone(),
                 pct(&s.success_rate),
@@ -165,21 +165,7 @@ pub fn table(report: &RunReport) -> String {
             ]
         })
         .collect();
-    let mut widths: Vec<usize> = headers.iter().map(|h| h.len()).collect();
-    for r in &rows {
-        for (w, c) in widths.iter_mut().zip(r) {
-            *w = (*w).max(c.chars().count());
-        }
-    }
-    let mut out = String::new();
-    let line = |cells: Vec<&str>, out: &mut String| {
-        let parts: Vec<String> = cells.iter().zip(&widths).map(|(c, w)| format!("{c:<w$}")).collect();
-        let _ = writeln!(out, "{}", parts.join("  ").trim_end());
-    };
-    line(headers.to_vec(), &mut out);
-    for r in &rows {
-        line(r.iter().map(String::as_str).collect(), &mut out);
-    }
+    let mut out = crate::tournament::report::grid(&headers, &rows);
     let _ = writeln!(
         out,
         "\n{} episode(s) of `{}`, seed {}, {} ghost(s); rates with 95% Wilson intervals, means ± 95% t half-width",

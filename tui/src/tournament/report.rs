@@ -280,7 +280,8 @@ fn p_value(p: f64) -> String {
     }
 }
 
-fn grid(headers: &[&str], rows: &[Vec<String>]) -> String {
+/// Left-aligned columns separated by two spaces, sized to their widest cell.
+pub fn grid(headers: &[&str], rows: &[Vec<String>]) -> String {
     let mut widths: Vec<usize> = headers.iter().map(|h| h.chars().count()).collect();
     for r in rows {
         for (w, c) in widths.iter_mut().zip(r) {
