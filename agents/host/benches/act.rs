@@ -143,7 +143,10 @@ fn sdk_observation() -> sds_sdk::Observation {
 fn bench_wasm(c: &mut Criterion, host: &Host, name: &str) {
     let Some(bytes) = sds_bundled::bundled(name) else { return };
     let plugin = host.load(name, bytes).expect("bundled agent loads");
-    let mut controller = plugin.controller(Limits::default());
+    // The planner's first ticks run RRT* batches that need more than the default budget.
+    let limits =
+        if name == "rrt-mpc" { Limits { act_fuel: 2_000_000_000, ..Limits::default() } } else { Limits::default() };
+    let mut controller = plugin.controller(limits);
     controller.init(&core_config()).expect("init succeeds");
     let obs = core_observation();
     c.bench_function(&format!("act/wasm/{name}"), |b| b.iter(|| controller.act(black_box(&obs)).expect("no fault")));
@@ -157,12 +160,13 @@ fn bench_native<A: Agent>(c: &mut Criterion, name: &str) {
 
 fn act(c: &mut Criterion) {
     let host = Host::new(HostConfig::default()).expect("engine builds");
-    for name in ["greedy", "example", "social"] {
+    for name in ["greedy", "example", "social", "rrt-mpc"] {
         bench_wasm(c, &host, name);
     }
     bench_native::<sds_greedy::Greedy>(c, "greedy");
     bench_native::<sds_example::Walker>(c, "example");
     bench_native::<sds_social::Social>(c, "social");
+    bench_native::<sds_rrt_mpc::RrtMpc>(c, "rrt-mpc");
 }
 
 criterion_group!(benches, act);
