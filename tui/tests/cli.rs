@@ -101,3 +101,32 @@ fn generated_rooms_replay_as_ghosts() {
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(d.path().join("g.json")).unwrap()).unwrap();
     assert_eq!(report["ghosts"], 3);
 }
+
+#[test]
+fn rrt_mpc_alone_on_paper_fig3_reaches_the_gem_for_fifty_seeds_without_touching_a_wall() {
+    // The real simulator and the real wasm planner: paper_fig3 with its crowd and ghosts removed.
+    let d = tempfile::tempdir().unwrap();
+    let fig3 = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper_fig3.toml")).unwrap();
+    let alone = fig3.split("\n[[agents]]\nname = \"crowd\"").next().unwrap().replace("ghosts = \"paper_fig3\"\n", "");
+    assert!(!alone.contains("crowd") && alone.contains("rrt-mpc"), "{alone}");
+    let scenario = d.path().join("fig3_alone.toml");
+    std::fs::write(&scenario, alone).unwrap();
+    let json = d.path().join("alone.json");
+    let o = sds(
+        d.path(),
+        &["run", scenario.to_str().unwrap(), "--episodes", "50", "--seed", "3", "--json", json.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 50);
+    let seeds: std::collections::BTreeSet<u64> = runs.iter().map(|r| r["seed"].as_u64().unwrap()).collect();
+    assert_eq!(seeds.len(), 50, "fifty different seeds");
+    for r in runs {
+        let robot = &r["agents"][0];
+        assert_eq!(robot["agent"], "robot");
+        assert_eq!(robot["outcome"], "success", "seed {}: {robot}", r["seed"]);
+        assert_eq!(robot["collisions"]["wall"], 0, "seed {}: {robot}", r["seed"]);
+        assert_eq!(robot["faults"], 0, "seed {}: {robot}", r["seed"]);
+    }
+}

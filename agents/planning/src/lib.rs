@@ -14,5 +14,5 @@ pub mod visibility;
 
 pub use geometry::{Obstacles, P2, Rect};
 pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, State};
-pub use predict::{ConstantVelocity, History, Prediction, Predictor, Seen, predictor_by_name};
+pub use predict::{ConstantVelocity, History, Prediction, Predictor, Seen, SocialGoal, predictor_by_name};
 pub use rrt_star::{RrtConfig, RrtPath, RrtStar};

@@ -137,6 +137,12 @@ struct Rollout {
     jac: Vec<[Vec<f64>; 2]>,
 }
 
+/// Gap beyond the radius, pixels, inside which no action may move the disc closer to a wall.
+const WALL_GUARD: f64 = 1.0;
+
+/// κ·(d − d0) beyond which a collision sigmoid counts as zero (e^-36 ≈ 2e-16).
+const SIGMOID_REACH: f64 = 36.0;
+
 fn sigmoid(q: f64, kappa: f64, d: f64, d0: f64) -> (f64, f64, f64) {
     // f = q / (1 + e^{κ(d - d0)}); returns f, f', f''.
     let e = (kappa * (d - d0)).clamp(-50.0, 50.0).exp();
@@ -222,7 +228,11 @@ impl Mpc {
             }
             for o in p.others.iter().take(c.max_agents) {
                 if let Some(a) = Self::predicted(o, j) {
-                    cost += per_tick * sigmoid(c.q_c, c.kappa, q.dist(a), p.radius + o.radius).0;
+                    let d0 = p.radius + o.radius;
+                    // Beyond d0 + 36/κ the sigmoid is below 1e-15·Q_c: skip the root and the exp.
+                    if (q - a).norm2() < (d0 + SIGMOID_REACH / c.kappa.max(1e-3)).powi(2) {
+                        cost += per_tick * sigmoid(c.q_c, c.kappa, q.dist(a), d0).0;
+                    }
                 }
             }
         }
@@ -299,8 +309,11 @@ impl Mpc {
                 add_row(&mut hess, &mut grad, jy, c.w_track, 2.0 * c.w_track * e.y);
             }
             let sig_term = |a: P2, d0: f64, hess: &mut [f64], grad: &mut [f64], g: &mut [f64]| {
+                if (q - a).norm2() > (d0 + 12.0 / c.kappa.max(1e-3)).powi(2) {
+                    return None;
+                }
                 let d = q.dist(a);
-                if d < 1e-9 || c.kappa * (d - d0) > 12.0 {
+                if d < 1e-9 {
                     return None;
                 }
                 let nrm = (q - a) * (1.0 / d);
@@ -372,7 +385,15 @@ impl Mpc {
             b.push(rhs.max(0.0));
         }
         let a_mat = csc_from_columns(m, n, &cols);
-        let settings = DefaultSettings { verbose: false, max_iter: 60, ..DefaultSettings::default() };
+        // An SCP step needs no 1e-8 optimality: the model is only first-order accurate anyway.
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: 40,
+            tol_gap_abs: 1e-6,
+            tol_gap_rel: 1e-6,
+            tol_feas: 1e-6,
+            ..DefaultSettings::default()
+        };
         let mut solver = DefaultSolver::new(&p_mat, &grad, &a_mat, &b, &[NonnegativeConeT(m)], settings).ok()?;
         solver.solve();
         match solver.solution.status {
@@ -420,17 +441,25 @@ impl Mpc {
                 u.iter().enumerate().map(|(i, &(v, w))| clamp((v + delta[2 * i], w + delta[2 * i + 1]))).collect();
             let (m, viol, _) = self.merit(p, &next);
             if m < best.0 {
+                // Converged: another QP would buy less than a millionth of the cost.
+                let converged = best.0 - m < 1e-6 * best.0.abs().max(1.0);
                 u = next;
                 best = (m, viol);
                 accepted += 1;
                 trust = (trust * 1.5).min(2.0 * ACTION_LIMIT);
+                if converged {
+                    break;
+                }
             } else {
                 trust *= 0.4;
+                if trust < 1e-3 {
+                    break;
+                }
             }
         }
         // A failed solve alone is no reason to brake: the starting plan may be perfectly safe.
         if failed && accepted == 0 && initial_violation > 0.0 {
-            let action = self.fallback(p);
+            let action = self.wall_guard(p, self.fallback(p));
             self.warm = None;
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
@@ -440,7 +469,19 @@ impl Mpc {
         let ro = self.rollout(p.state, &u, false);
         let (cost, _) = self.evaluate(p, &u, &ro);
         self.warm = Some(u.clone());
-        MpcOutput { action: u[0], plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted } }
+        let action = self.wall_guard(p, u[0]);
+        MpcOutput { action, plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted } }
+    }
+
+    /// The last line of defence: an action whose first tick would bring the disc within
+    /// [`WALL_GUARD`] of a wall, and closer than it is now, keeps its turn but does not move.
+    /// The merit trades wall margin against the rest of the horizon, so without this a plan that
+    /// skims the wall now and veers off later can still win; standing still never closes a gap.
+    fn wall_guard(&self, p: &MpcProblem<'_>, (v, w): (f64, f64)) -> (f64, f64) {
+        let now = p.map.nearest_wall(P2::new(p.state.x, p.state.y)).0;
+        let s = unicycle_tick(p.state, v, w);
+        let next = p.map.nearest_wall(P2::new(s.x, s.y)).0;
+        if next < p.radius + WALL_GUARD && next < now { (0.0, w) } else { (v, w) }
     }
 
     /// Brake and turn away from the nearest wall or agent.

@@ -15,12 +15,57 @@ pub struct Seen {
     pub last_action: Option<(f64, f64)>,
     /// Disc radius.
     pub radius: f64,
+    /// The agent's social goal, where the observation reveals it.
+    pub goal: Option<SocialGoal>,
+}
+
+/// The social goals a learned predictor can condition on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum SocialGoal {
+    /// Heading for the blue gem.
+    BlueGem,
+    /// Heading for the green gem.
+    GreenGem,
+    /// Heading for the red gem.
+    RedGem,
+    /// Keeping away from everyone.
+    Isolate,
+    /// Joining others.
+    Socialize,
+}
+
+impl SocialGoal {
+    /// Every goal, in one-hot order.
+    pub const ALL: [SocialGoal; 5] =
+        [SocialGoal::BlueGem, SocialGoal::GreenGem, SocialGoal::RedGem, SocialGoal::Isolate, SocialGoal::Socialize];
+
+    /// Position in [`SocialGoal::ALL`], the one-hot index.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The scenario spelling (`blue-gem`, ..., `socialize`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SocialGoal::BlueGem => "blue-gem",
+            SocialGoal::GreenGem => "green-gem",
+            SocialGoal::RedGem => "red-gem",
+            SocialGoal::Isolate => "isolate",
+            SocialGoal::Socialize => "socialize",
+        }
+    }
+
+    /// The goal spelled `name`, if any.
+    pub fn from_name(name: &str) -> Option<SocialGoal> {
+        SocialGoal::ALL.into_iter().find(|g| g.name() == name)
+    }
 }
 
 /// What has been seen of each other agent, newest last, a bounded window per agent.
 #[derive(Debug, Clone, Default)]
 pub struct History {
     tracks: Vec<(u32, Vec<Seen>)>,
+    me: Vec<Seen>,
     window: usize,
     tick: u64,
 }
@@ -28,7 +73,30 @@ pub struct History {
 impl History {
     /// An empty history keeping the last `window` observations per agent.
     pub fn new(window: usize) -> Self {
-        Self { tracks: Vec::new(), window: window.max(2), tick: 0 }
+        Self { tracks: Vec::new(), me: Vec::new(), window: window.max(2), tick: 0 }
+    }
+
+    /// Records the observing agent's own pose: to the others it is a neighbour like any other.
+    pub fn observe_self(&mut self, seen: Seen) {
+        self.me.push(seen);
+        if self.me.len() > self.window {
+            self.me.remove(0);
+        }
+    }
+
+    /// The observing agent's own track, oldest first.
+    pub fn me(&self) -> &[Seen] {
+        &self.me
+    }
+
+    /// The latest observed tick.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// How many observations per agent are kept.
+    pub fn window(&self) -> usize {
+        self.window
     }
 
     /// Records one tick's observation of the others; agents unseen for a second are forgotten.
@@ -151,7 +219,7 @@ mod tests {
     use super::*;
 
     fn seen(tick: u64, x: f64, y: f64, theta: f64, last_action: Option<(f64, f64)>) -> Seen {
-        Seen { tick, state: State { x, y, theta }, last_action, radius: 10.0 }
+        Seen { tick, state: State { x, y, theta }, last_action, radius: 10.0, goal: None }
     }
 
     fn check_prediction(track: Vec<Seen>, expected_action: (f64, f64), expected_end: P2) {

@@ -14,8 +14,8 @@
 use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
 use sds_planning::{
-    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, P2, Predictor, Rect, RrtConfig, RrtStar, Seen, State,
-    predictor_by_name,
+    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, P2, Predictor, Rect, RrtConfig, RrtStar, Seen,
+    SocialGoal, State, predictor_by_name,
 };
 use sds_sdk::{
     Action, Agent, AgentInfo, Config, GemColor, Goal, GoalKind, GoalRules, Kinematics, Motion, Observation, Vec2,
@@ -193,9 +193,28 @@ impl RrtMpc {
                 _ => None,
             };
             let state = State { x: o.pose.x, y: o.pose.y, theta: o.pose.theta };
-            (o.id, Seen { tick: obs.tick, state, last_action, radius: o.radius })
+            (o.id, Seen { tick: obs.tick, state, last_action, radius: o.radius, goal: o.goal.and_then(social_goal) })
         });
         self.history.observe(obs.tick, seen);
+        let last_action = match obs.last_action {
+            Some(Motion::Unicycle(a)) => Some((a.v_p, a.v_r)),
+            _ => None,
+        };
+        let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
+        let goal = social_goal(obs.goal.kind);
+        self.history.observe_self(Seen { tick: obs.tick, state, last_action, radius: self.radius, goal });
+    }
+}
+
+/// The goal a learned predictor conditions on; a point goal has no social meaning.
+fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
+    match kind {
+        GoalKind::BlueGem => Some(SocialGoal::BlueGem),
+        GoalKind::GreenGem => Some(SocialGoal::GreenGem),
+        GoalKind::RedGem => Some(SocialGoal::RedGem),
+        GoalKind::Isolate => Some(SocialGoal::Isolate),
+        GoalKind::Socialize => Some(SocialGoal::Socialize),
+        GoalKind::Point => None,
     }
 }
 
