@@ -1,0 +1,214 @@
+//! Per-tick cost of the `rrt-mpc` planner inside the sandbox and natively, in the same closed loop:
+//! the planner crosses the three rooms while 11 others circle in the north room.
+//!
+//! `cargo run --release -p sds-host --example planner_ticks -- [ticks] [predictor]`
+//!
+//! The first ticks, while RRT* is still growing its tree, are left out: they time the global
+//! planner, which has its own benchmark; every later tick is one prediction plus one MPC solve.
+
+#![expect(clippy::unwrap_used, reason = "a measurement program fails loudly")]
+
+use std::time::Instant;
+
+use sds_core::agent::{AgentConfig, Controller, Observation, OtherView};
+use sds_core::dynamics::{Action, DT, Kinematics, Pose, Vec2};
+use sds_core::goal::{Goal, GoalKind, GoalRules};
+use sds_core::map::{Gem, GemColor, Map, Rect};
+use sds_host::{Host, HostConfig, Limits};
+use sds_sdk::Agent;
+
+const WALLS: [(f64, f64, f64, f64); 3] = [(0.0, 290.0, 240.0, 20.0), (360.0, 290.0, 240.0, 20.0), (290.0, 0.0, 20.0, 310.0)];
+const GEM: (f64, f64) = (150.0, 500.0);
+const WARMUP: usize = 60;
+
+/// The scene every tick: the planner's pose and action, and the others'.
+#[derive(Clone)]
+struct Scene {
+    me: (f64, f64, f64),
+    last: (f64, f64),
+    others: Vec<((f64, f64, f64), (f64, f64))>,
+}
+
+impl Scene {
+    fn new() -> Self {
+        let others = (0..11)
+            .map(|i| {
+                let f = f64::from(i);
+                ((80.0 + 42.0 * f, 420.0 + 60.0 * (f * 1.3).sin(), 33.0 * f - 180.0), (1.2, 0.6 - 0.12 * f))
+            })
+            .collect();
+        Self { me: (100.0, 150.0, 90.0), last: (0.0, 0.0), others }
+    }
+
+    fn advance(&mut self, (v, w): (f64, f64)) {
+        let tick = |(x, y, t): (f64, f64, f64), v: f64, w: f64| {
+            let (s, c) = t.to_radians().sin_cos();
+            (x + v * c, y + v * s, (t + w + 180.0).rem_euclid(360.0) - 180.0)
+        };
+        self.me = tick(self.me, v, w);
+        self.last = (v, w);
+        for (p, a) in &mut self.others {
+            let n = tick(*p, a.0, a.1);
+            *p = (n.0.clamp(20.0, 580.0), n.1.clamp(330.0, 580.0), n.2);
+        }
+    }
+
+    fn core(&self, tick: u64) -> Observation {
+        Observation {
+            tick,
+            pose: Pose::new(self.me.0, self.me.1, self.me.2),
+            last_action: Some(Action::Unicycle { v_p: self.last.0, v_r: self.last.1 }),
+            goal: Goal { kind: GoalKind::GreenGem, target: Some(Vec2::new(GEM.0, GEM.1)) },
+            goal_progress: 0.0,
+            others: self
+                .others
+                .iter()
+                .zip(1..)
+                .map(|(&((x, y, t), (v_p, v_r)), id)| OtherView {
+                    id,
+                    pose: Pose::new(x, y, t),
+                    last_action: Some(Action::Unicycle { v_p, v_r }),
+                    radius: 10.0,
+                    ghost: true,
+                    goal: None,
+                })
+                .collect(),
+            keys: Vec::new(),
+        }
+    }
+
+    fn sdk(&self, tick: u64) -> sds_sdk::Observation {
+        let motion = |v_p, v_r| sds_sdk::Motion::Unicycle(sds_sdk::UnicycleAction { v_p, v_r });
+        sds_sdk::Observation {
+            tick,
+            pose: sds_sdk::Pose { x: self.me.0, y: self.me.1, theta: self.me.2 },
+            last_action: Some(motion(self.last.0, self.last.1)),
+            goal: sds_sdk::Goal { kind: sds_sdk::GoalKind::GreenGem, target: Some(sds_sdk::Vec2::new(GEM.0, GEM.1)) },
+            goal_progress: 0.0,
+            others: self
+                .others
+                .iter()
+                .zip(1..)
+                .map(|(&((x, y, theta), (v_p, v_r)), id)| sds_sdk::Other {
+                    id,
+                    pose: sds_sdk::Pose { x, y, theta },
+                    last_action: Some(motion(v_p, v_r)),
+                    radius: 10.0,
+                    ghost: true,
+                    goal: None,
+                })
+                .collect(),
+            keys: Vec::new(),
+        }
+    }
+}
+
+fn core_config(params: &[(String, String)]) -> AgentConfig {
+    AgentConfig {
+        id: 0,
+        name: "robot".into(),
+        kinematics: Kinematics::Unicycle,
+        radius: 10.0,
+        goal: Goal { kind: GoalKind::GreenGem, target: Some(Vec2::new(GEM.0, GEM.1)) },
+        map: Map::new(
+            600.0,
+            600.0,
+            WALLS.iter().map(|&(x, y, w, h)| Rect::from_xywh(x, y, w, h)).collect(),
+            vec![Gem { color: GemColor::Green, position: Vec2::new(GEM.0, GEM.1), radius: 8.0 }],
+            Vec::new(),
+        ),
+        rules: GoalRules::default(),
+        params: params.to_vec(),
+        seed: 5,
+        assets: Vec::new(),
+        dt: DT,
+        time_limit: 3600,
+    }
+}
+
+fn sdk_config(params: &[(String, String)]) -> sds_sdk::Config {
+    let rules = GoalRules::default();
+    let rect = |&(x, y, w, h): &(f64, f64, f64, f64)| sds_sdk::Rect {
+        min: sds_sdk::Vec2::new(x, y),
+        max: sds_sdk::Vec2::new(x + w, y + h),
+    };
+    sds_sdk::Config {
+        id: 0,
+        name: "robot".into(),
+        kinematics: sds_sdk::Kinematics::Unicycle,
+        radius: 10.0,
+        goal: sds_sdk::Goal { kind: sds_sdk::GoalKind::GreenGem, target: Some(sds_sdk::Vec2::new(GEM.0, GEM.1)) },
+        map: sds_sdk::StaticMap {
+            width: 600.0,
+            height: 600.0,
+            walls: WALLS.iter().map(rect).collect(),
+            gems: vec![sds_sdk::Gem {
+                color: sds_sdk::GemColor::Green,
+                position: sds_sdk::Vec2::new(GEM.0, GEM.1),
+                radius: 8.0,
+            }],
+            rooms: Vec::new(),
+        },
+        rules: sds_sdk::GoalRules {
+            reach_distance: rules.reach_distance,
+            isolate_distance: rules.isolate_distance,
+            isolate_hold: rules.isolate_hold,
+            socialize_distance: rules.socialize_distance,
+            socialize_hold: rules.socialize_hold,
+            personal_space: rules.personal_space,
+        },
+        params: params.to_vec(),
+        seed: 5,
+        assets: Vec::new(),
+        dt: DT,
+        time_limit: 3600,
+    }
+}
+
+fn summary(label: &str, mut times: Vec<f64>) -> f64 {
+    times.sort_by(f64::total_cmp);
+    let q = |f: f64| times[((times.len() - 1) as f64 * f).round() as usize];
+    println!("{label:>6}: {} ticks, median {:.0} us, p99 {:.0} us, max {:.0} us", times.len(), q(0.5), q(0.99), q(1.0));
+    q(0.5)
+}
+
+fn main() {
+    let ticks: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(900);
+    let predictor = std::env::args().nth(2).unwrap_or_else(|| "cv".into());
+    let params = vec![("predictor".to_owned(), predictor.clone())];
+    println!("rrt-mpc ({predictor}), 11 others, {ticks} ticks after a {WARMUP}-tick warm-up");
+
+    let host = Host::new(HostConfig::default()).unwrap();
+    let plugin = host.load("rrt-mpc", sds_bundled::bundled("rrt-mpc").unwrap()).unwrap();
+    let mut wasm = plugin.controller(Limits { act_fuel: 2_000_000_000, ..Limits::default() });
+    wasm.init(&core_config(&params)).unwrap();
+    let mut scene = Scene::new();
+    let mut times = Vec::new();
+    for tick in 0..WARMUP + ticks {
+        let obs = scene.core(tick as u64);
+        let t0 = Instant::now();
+        let out = wasm.act(&obs).unwrap();
+        if tick >= WARMUP {
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        let Action::Unicycle { v_p, v_r } = out.action else { panic!("unicycle action expected") };
+        scene.advance((v_p, v_r));
+    }
+    let wasm_median = summary("wasm", times);
+
+    let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params)).unwrap();
+    let mut scene = Scene::new();
+    let mut times = Vec::new();
+    for tick in 0..WARMUP + ticks {
+        let obs = scene.sdk(tick as u64);
+        let t0 = Instant::now();
+        let out = native.act(&obs);
+        if tick >= WARMUP {
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        let sds_sdk::Motion::Unicycle(a) = out.motion else { panic!("unicycle action expected") };
+        scene.advance((a.v_p, a.v_r));
+    }
+    let native_median = summary("native", times);
+    println!("wasm / native median: {:.2}", wasm_median / native_median);
+}
