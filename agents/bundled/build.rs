@@ -13,7 +13,7 @@ use std::process::Command;
 const TARGET: &str = "wasm32-wasip2";
 
 /// Bundled agents: (name, folder under agents/).
-const AGENTS: [&str; 5] = ["keyboard", "greedy", "social", "example", "rrt-mpc"];
+const AGENTS: [&str; 6] = ["keyboard", "greedy", "social", "example", "rrt-mpc", "dqn"];
 /// Test guests.
 const HOSTILE: [&str; 2] = ["hostile", "wrong-world"];
 
@@ -40,6 +40,10 @@ fn main() {
     println!("cargo::rerun-if-changed={}", workspace.join("Cargo.lock").display());
     println!("cargo::rerun-if-changed={}", workspace.join("agents/wit").display());
     println!("cargo::rerun-if-changed={}", workspace.join("agents/sdk").display());
+    // Library crates the guests link: a change there changes the guests.
+    for lib in ["planning", "nn", "predictor"] {
+        println!("cargo::rerun-if-changed={}", workspace.join("agents").join(lib).join("src").display());
+    }
     println!("cargo::rerun-if-env-changed=CARGO_TARGET_DIR");
     for folder in agents.iter().chain(&hostile) {
         let dir = workspace.join("agents").join(folder);
@@ -72,6 +76,10 @@ fn main() {
     scrub(&mut cmd);
     // Guests are small and shipped inside the binary: no debug info.
     cmd.env("CARGO_PROFILE_RELEASE_DEBUG", "false").env("CARGO_PROFILE_RELEASE_STRIP", "debuginfo");
+    // 128-bit SIMD (wasmtime enables it by default; relaxed SIMD stays off): the network and
+    // planner kernels keep fixed lane-wise summation orders, so the bits do not change, only the
+    // speed (about 3x on the GRU's dot products).
+    cmd.env("CARGO_ENCODED_RUSTFLAGS", "-Ctarget-feature=+simd128");
     let status = cmd.status().unwrap_or_else(|e| panic!("cannot run nested `cargo build` for the guests: {e}"));
     if !status.success() {
         panic!(

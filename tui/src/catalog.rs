@@ -21,6 +21,13 @@ pub const MAPS: &[(&str, &str)] = &[
     ("open", include_str!("../../scenarios/maps/open.toml")),
 ];
 
+/// Asset files shipped in `scenarios/` (trained weights), embedded so bundled scenarios that name
+/// them work from any directory; keyed by their path relative to `scenarios/`.
+pub const ASSETS: &[(&str, &[u8])] = &[
+    ("weights/dqn_fig5.safetensors", include_bytes!("../../scenarios/weights/dqn_fig5.safetensors")),
+    ("weights/dqn_fig6.safetensors", include_bytes!("../../scenarios/weights/dqn_fig6.safetensors")),
+];
+
 /// A loaded scenario and the directory its relative paths (assets, wasm files) resolve against.
 #[derive(Debug, Clone)]
 pub struct Loaded {

@@ -57,6 +57,8 @@ enum Command {
     },
     /// Run a tournament of agents over scenarios and seeds (docs/TOURNAMENTS.md).
     Tournament(sds::tournament::Args),
+    /// Serve the game over SSH: solo games in a shared room and a live room (docs/SERVE.md).
+    Serve(sds::serve::Args),
     /// Work with agent components.
     Agent {
         #[command(subcommand)]
@@ -87,6 +89,16 @@ enum Command {
         #[arg(long)]
         no_ghosts: bool,
     },
+    /// Train learning agents natively, in-process.
+    Train {
+        #[command(subcommand)]
+        command: TrainCommand,
+    },
+    /// Evaluate trained models.
+    Eval {
+        #[command(subcommand)]
+        command: EvalCommand,
+    },
     /// Measure simulator throughput (ticks per second) in three_rooms, single thread.
     Bench {
         /// Simulated seconds per measured episode.
@@ -96,6 +108,20 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+}
+
+#[derive(Subcommand)]
+enum TrainCommand {
+    /// Train the DQN agent (the paper's pipeline 2) on a scenario.
+    Dqn(sds::train_dqn::DqnArgs),
+    /// Train the GRU social predictor on recorded rooms (eq. 9-11, Table A.2).
+    Predictor(sds::train_predictor::TrainPredictorArgs),
+}
+
+#[derive(Subcommand)]
+enum EvalCommand {
+    /// Action error, ADE and FDE of predictor models against constant velocity on test rooms.
+    Predictor(sds::eval_predictor::EvalPredictorArgs),
 }
 
 #[derive(Subcommand)]
@@ -239,6 +265,7 @@ fn main() -> Result<()> {
             let mut app = play::replay_session(&store, &target)?;
             term::run(&mut app, &mut |_| None)?;
         }
+        Some(Command::Serve(args)) => sds::serve::main(args, &store, &overrides)?,
         Some(Command::Tournament(args)) => {
             let agents = sds::agents::Agents::new(None, overrides.clone())?;
             sds::tournament::main(args, &store, &|s: &sds_core::episode::Setup| agents.controller(s))?;
@@ -277,6 +304,16 @@ fn main() -> Result<()> {
                 let text = serde_json::to_string_pretty(&report)? + "\n";
                 store::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
             }
+        }
+        Some(Command::Train { command: TrainCommand::Dqn(args) }) => {
+            let agents = sds::agents::Agents::new(None, overrides.clone())?;
+            sds::train_dqn::main(&args, &store, &|s: &sds_core::episode::Setup| agents.controller(s))?;
+        }
+        Some(Command::Train { command: TrainCommand::Predictor(args) }) => {
+            sds::train_predictor::train_main(&args, store.root())?;
+        }
+        Some(Command::Eval { command: EvalCommand::Predictor(args) }) => {
+            sds::eval_predictor::eval_main(&args, store.root())?;
         }
         Some(Command::Bench { seconds, json }) => {
             let rows = bench::run(seconds)?;

@@ -17,19 +17,25 @@ use crate::store::{Store, read_recording};
 /// How many social players a never-played room starts with.
 pub const SEED_PLAYERS: usize = 8;
 
+/// The spawn rule for a player who may meet others at their start: a fixed start becomes a free
+/// spot in the room of that start (rooms and regions stay as they are).
+pub fn free_spawn(scenario: &Scenario, spawn: &Spawn) -> Spawn {
+    match spawn {
+        Spawn::At(p) => scenario.map.room_at(p.position()).map_or(spawn.clone(), |r| Spawn::Region {
+            area: r.area,
+            heading: None,
+            room: Some(r.name.clone()),
+        }),
+        other => other.clone(),
+    }
+}
+
 /// The scenario as one player sees it: the human's entry becomes `kind` (for seeding rooms).
 fn single_player(scenario: &Scenario, kind: &str) -> Scenario {
     let spec = scenario.agents.iter().find(|a| a.human).or(scenario.agents.first()).cloned().map(|a| {
         // Players come one after another, so a fixed start would sit on the previous player's
         // ghost: each draws a free spot in the room of that start instead.
-        let spawn = match &a.spawn {
-            Spawn::At(p) => scenario.map.room_at(p.position()).map_or(a.spawn.clone(), |r| Spawn::Region {
-                area: r.area,
-                heading: None,
-                room: Some(r.name.clone()),
-            }),
-            other => other.clone(),
-        };
+        let spawn = free_spawn(scenario, &a.spawn);
         AgentSpec {
             kind: kind.into(),
             human: false,

@@ -68,9 +68,22 @@ pub fn episode_seed(seed: u64, index: u64) -> u64 {
 pub fn fill_assets(loaded: &Loaded, episode: &mut Episode) -> Result<()> {
     for (slot, spec) in loaded.scenario.agents.iter().enumerate() {
         for (name, rel) in &spec.assets {
+            // Bundled scenarios (no base directory) find their shipped assets in the binary.
+            let embedded =
+                loaded.base.is_none().then(|| crate::catalog::ASSETS.iter().find(|(p, _)| p == rel)).flatten();
+            if let Some((_, bytes)) = embedded {
+                episode.setups[slot].config.assets.push(Asset { name: name.clone(), data: bytes.to_vec() });
+                continue;
+            }
             let path = loaded.base.as_deref().unwrap_or(Path::new(".")).join(rel);
-            let data = std::fs::read(&path)
-                .with_context(|| format!("agent `{}`: reading asset `{name}` from {}", spec.name, path.display()))?;
+            let data = std::fs::read(&path).with_context(|| {
+                format!(
+                    "scenario `{}`, agent `{}`: reading asset `{name}` from {}",
+                    loaded.scenario.name,
+                    spec.name,
+                    path.display()
+                )
+            })?;
             episode.setups[slot].config.assets.push(Asset { name: name.clone(), data });
         }
     }

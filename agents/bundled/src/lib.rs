@@ -8,7 +8,8 @@ mod embedded {
     include!(concat!(env!("OUT_DIR"), "/embedded.rs"));
 }
 
-/// The component bytes of the bundled agent `name` (`keyboard`, `greedy`, `example`, `social`).
+/// The component bytes of the bundled agent `name` (`keyboard`, `greedy`, `example`, `social`,
+/// `rrt-mpc`, `dqn`).
 pub fn bundled(name: &str) -> Option<&'static [u8]> {
     find(embedded::AGENTS, name)
 }

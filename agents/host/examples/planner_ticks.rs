@@ -1,7 +1,10 @@
 //! Per-tick cost of the `rrt-mpc` planner inside the sandbox and natively, in the same closed loop:
 //! the planner crosses the three rooms while 11 others circle in the north room.
 //!
-//! `cargo run --release -p sds-host --example planner_ticks -- [ticks] [predictor]`
+//! `cargo run --release -p sds-host --example planner_ticks -- [ticks] [predictor] [MODEL.safetensors ...]`
+//!
+//! The others' goals are visible (cycling through the five social goals), so with `rnn` and
+//! models given as assets every one of them is predicted by the network.
 //!
 //! The first ticks, while RRT* is still growing its tree, are left out: they time the global
 //! planner, which has its own benchmark; every later tick is one prediction plus one MPC solve.
@@ -10,23 +13,36 @@
 
 use std::time::Instant;
 
-use sds_core::agent::{AgentConfig, Controller, Observation, OtherView};
+use sds_core::agent::{AgentConfig, Asset, Controller, Observation, OtherView};
 use sds_core::dynamics::{Action, DT, Kinematics, Pose, Vec2};
 use sds_core::goal::{Goal, GoalKind, GoalRules};
 use sds_core::map::{Gem, GemColor, Map, Rect};
 use sds_host::{Host, HostConfig, Limits};
 use sds_sdk::Agent;
 
-const WALLS: [(f64, f64, f64, f64); 3] = [(0.0, 290.0, 240.0, 20.0), (360.0, 290.0, 240.0, 20.0), (290.0, 0.0, 20.0, 310.0)];
+const WALLS: [(f64, f64, f64, f64); 3] =
+    [(0.0, 290.0, 240.0, 20.0), (360.0, 290.0, 240.0, 20.0), (290.0, 0.0, 20.0, 310.0)];
 const GEM: (f64, f64) = (150.0, 500.0);
 const WARMUP: usize = 60;
+const GOALS: [GoalKind; 5] =
+    [GoalKind::BlueGem, GoalKind::GreenGem, GoalKind::RedGem, GoalKind::Isolate, GoalKind::Socialize];
+const SDK_GOALS: [sds_sdk::GoalKind; 5] = [
+    sds_sdk::GoalKind::BlueGem,
+    sds_sdk::GoalKind::GreenGem,
+    sds_sdk::GoalKind::RedGem,
+    sds_sdk::GoalKind::Isolate,
+    sds_sdk::GoalKind::Socialize,
+];
+
+/// Another agent: pose (x, y, θ) and the action it holds (v_p, v_r).
+type Walker = ((f64, f64, f64), (f64, f64));
 
 /// The scene every tick: the planner's pose and action, and the others'.
 #[derive(Clone)]
 struct Scene {
     me: (f64, f64, f64),
     last: (f64, f64),
-    others: Vec<((f64, f64, f64), (f64, f64))>,
+    others: Vec<Walker>,
 }
 
 impl Scene {
@@ -70,7 +86,7 @@ impl Scene {
                     last_action: Some(Action::Unicycle { v_p, v_r }),
                     radius: 10.0,
                     ghost: true,
-                    goal: None,
+                    goal: Some(GOALS[id as usize % 5]),
                 })
                 .collect(),
             keys: Vec::new(),
@@ -95,7 +111,7 @@ impl Scene {
                     last_action: Some(motion(v_p, v_r)),
                     radius: 10.0,
                     ghost: true,
-                    goal: None,
+                    goal: Some(SDK_GOALS[id as usize % 5]),
                 })
                 .collect(),
             keys: Vec::new(),
@@ -103,7 +119,7 @@ impl Scene {
     }
 }
 
-fn core_config(params: &[(String, String)]) -> AgentConfig {
+fn core_config(params: &[(String, String)], assets: &[(String, Vec<u8>)]) -> AgentConfig {
     AgentConfig {
         id: 0,
         name: "robot".into(),
@@ -120,13 +136,13 @@ fn core_config(params: &[(String, String)]) -> AgentConfig {
         rules: GoalRules::default(),
         params: params.to_vec(),
         seed: 5,
-        assets: Vec::new(),
+        assets: assets.iter().map(|(name, data)| Asset { name: name.clone(), data: data.clone() }).collect(),
         dt: DT,
         time_limit: 3600,
     }
 }
 
-fn sdk_config(params: &[(String, String)]) -> sds_sdk::Config {
+fn sdk_config(params: &[(String, String)], assets: &[(String, Vec<u8>)]) -> sds_sdk::Config {
     let rules = GoalRules::default();
     let rect = |&(x, y, w, h): &(f64, f64, f64, f64)| sds_sdk::Rect {
         min: sds_sdk::Vec2::new(x, y),
@@ -159,7 +175,7 @@ fn sdk_config(params: &[(String, String)]) -> sds_sdk::Config {
         },
         params: params.to_vec(),
         seed: 5,
-        assets: Vec::new(),
+        assets: assets.iter().map(|(name, data)| sds_sdk::Asset { name: name.clone(), data: data.clone() }).collect(),
         dt: DT,
         time_limit: 3600,
     }
@@ -176,12 +192,14 @@ fn main() {
     let ticks: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(900);
     let predictor = std::env::args().nth(2).unwrap_or_else(|| "cv".into());
     let params = vec![("predictor".to_owned(), predictor.clone())];
+    let assets: Vec<(String, Vec<u8>)> =
+        std::env::args().skip(3).map(|path| (path.clone(), std::fs::read(&path).unwrap())).collect();
     println!("rrt-mpc ({predictor}), 11 others, {ticks} ticks after a {WARMUP}-tick warm-up");
 
     let host = Host::new(HostConfig::default()).unwrap();
     let plugin = host.load("rrt-mpc", sds_bundled::bundled("rrt-mpc").unwrap()).unwrap();
     let mut wasm = plugin.controller(Limits { act_fuel: 2_000_000_000, ..Limits::default() });
-    wasm.init(&core_config(&params)).unwrap();
+    wasm.init(&core_config(&params, &assets)).unwrap();
     let mut scene = Scene::new();
     let mut times = Vec::new();
     for tick in 0..WARMUP + ticks {
@@ -196,7 +214,7 @@ fn main() {
     }
     let wasm_median = summary("wasm", times);
 
-    let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params)).unwrap();
+    let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params, &assets)).unwrap();
     let mut scene = Scene::new();
     let mut times = Vec::new();
     for tick in 0..WARMUP + ticks {

@@ -23,11 +23,23 @@ pub struct HostConfig {
     pub max_wasm_stack: usize,
     /// Period of the epoch ticker, the unit of the wall-clock deadlines in [`Limits`].
     pub epoch_tick: Duration,
+    /// Rewrite every NaN a float instruction produces to one canonical bit pattern, so NaN
+    /// payloads and signs are the same on every CPU architecture. Off by default: it makes
+    /// float-heavy guests about five times slower (the `rrt-mpc` planner with its GRU predictor:
+    /// 5.9 ms → 1.2 ms per tick), while results on one machine are deterministic either way and a
+    /// NaN action is a fault whatever its bits; only a guest that branches on a NaN's sign or
+    /// payload could behave differently on another architecture without it.
+    pub nan_canonicalization: bool,
 }
 
 impl Default for HostConfig {
     fn default() -> Self {
-        Self { cache_dir: None, max_wasm_stack: 512 * 1024, epoch_tick: Duration::from_millis(10) }
+        Self {
+            cache_dir: None,
+            max_wasm_stack: 512 * 1024,
+            epoch_tick: Duration::from_millis(10),
+            nan_canonicalization: false,
+        }
     }
 }
 
@@ -127,7 +139,7 @@ impl Host {
         wasm.wasm_component_model(true)
             .consume_fuel(true)
             .epoch_interruption(true)
-            .cranelift_nan_canonicalization(true)
+            .cranelift_nan_canonicalization(config.nan_canonicalization)
             .relaxed_simd_deterministic(true)
             .max_wasm_stack(config.max_wasm_stack);
         let engine = Engine::new(&wasm).map_err(|e| HostError::Engine(e.to_string()))?;

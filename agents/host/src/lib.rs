@@ -1,6 +1,6 @@
 //! `sds-host`: runs Social Distancing Simulator agents as sandboxed WebAssembly components.
 //!
-//! The only crate that names wasmtime. A [`Host`] owns the engine (fuel, epoch backstop, NaN
+//! The only crate that names wasmtime. A [`Host`] owns the engine (fuel, epoch backstop, optional NaN
 //! canonicalisation, stack cap) and an optional on-disk cache of compiled components;
 //! [`Host::load`] turns component bytes into a [`Plugin`], checked against the `sds:agent` world;
 //! [`Plugin::controller`] gives a [`WasmController`], an [`sds_core::agent::Controller`] with

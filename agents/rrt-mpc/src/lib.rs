@@ -9,7 +9,10 @@
 //! Parameters (all optional): `iterations` (2000), `rrt_per_tick` (300), `horizon` (MPC steps,
 //! 5), `step` (ticks per MPC step, 12), `q_c` (5), `kappa` (1), `w_track`, `w_smooth`, `w_effort`,
 //! `wall_margin` (px), `sqp` (QP solves per tick), `clearance` (px beyond the radius that the
-//! global path keeps from walls, 5), `max_agents` (11), `predictor` (`cv`).
+//! global path keeps from walls, 5), `max_agents` (11), `predictor` (`cv`, or `rnn` with the
+//! models from `sds train predictor` as assets: agents whose goal the observation reveals are
+//! predicted by the GRU, the others at constant velocity), `rnn_refresh` (ticks between two
+//! network passes for one agent, 12).
 
 use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
@@ -17,6 +20,7 @@ use sds_planning::{
     History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, P2, Predictor, Rect, RrtConfig, RrtStar, Seen,
     SocialGoal, State, predictor_by_name,
 };
+use sds_predictor::{ModelSet, PredictorModel, RnnPredictor};
 use sds_sdk::{
     Action, Agent, AgentInfo, Config, GemColor, Goal, GoalKind, GoalRules, Kinematics, Motion, Observation, Vec2,
 };
@@ -206,6 +210,31 @@ impl RrtMpc {
     }
 }
 
+/// The `predictor` parameter: `cv`, or `rnn` with every asset read as a model (per goal or
+/// goal-conditioned); also how many past ticks per agent the predictor needs.
+fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize), String> {
+    let name = config.param("predictor").unwrap_or("cv");
+    if name != "rnn" {
+        let p = predictor_by_name(name).ok_or_else(|| format!("unknown predictor `{name}`; known: cv, rnn"))?;
+        return Ok((p, 0));
+    }
+    if config.assets.is_empty() {
+        return Err("predictor `rnn` needs model weights: give the agent `assets = { model = \"FILE.safetensors\" }` \
+                    (from `sds train predictor`)"
+            .into());
+    }
+    let mut models = ModelSet::new();
+    for asset in &config.assets {
+        let model = PredictorModel::from_bytes(&asset.data).map_err(|e| format!("asset `{}`: {e}", asset.name))?;
+        models.insert(model);
+    }
+    let ticks = models.history_ticks() + 1;
+    // Each agent passes through the network every `rnn_refresh` ticks, staggered by id; in between
+    // its cached forecast is shifted and rolled out from its newest pose. 12 ticks is one MPC step.
+    let refresh = param(config, "rnn_refresh", 12usize)?.max(1);
+    Ok((Box::new(RnnPredictor::with_refresh(models, refresh)), ticks))
+}
+
 /// The goal a learned predictor conditions on; a point goal has no social meaning.
 fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
     match kind {
@@ -223,8 +252,7 @@ impl Agent for RrtMpc {
         if !matches!(config.kinematics, Kinematics::Unicycle) {
             return Err("rrt-mpc drives a unicycle; grid kinematics is not supported".into());
         }
-        let name = config.param("predictor").unwrap_or("cv");
-        let predictor = predictor_by_name(name).ok_or_else(|| format!("unknown predictor `{name}`; known: cv"))?;
+        let (predictor, history_ticks) = predictor_from_config(&config)?;
         let d = MpcConfig::default();
         let mpc_cfg = MpcConfig {
             horizon: param(&config, "horizon", d.horizon)?.max(1),
@@ -268,7 +296,7 @@ impl Agent for RrtMpc {
             rrt_per_tick: param(&config, "rrt_per_tick", 300usize)?.max(1),
             mpc: Mpc::new(mpc_cfg),
             predictor,
-            history: History::new(horizon_ticks.clamp(8, 64)),
+            history: History::new(horizon_ticks.clamp(8, 64).max(history_ticks)),
             seed: config.seed,
             replans: 0,
             goal: None,

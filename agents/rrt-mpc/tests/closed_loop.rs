@@ -196,7 +196,17 @@ fn walks_round_a_standing_agent_on_the_straight_line() {
 #[test]
 fn unknown_predictor_refuses_to_play() {
     let err = RrtMpc::init(config(0, green(), &[("predictor", "crystal-ball")])).err();
-    assert_eq!(err.as_deref(), Some("unknown predictor `crystal-ball`; known: cv"));
+    assert_eq!(err.as_deref(), Some("unknown predictor `crystal-ball`; known: cv, rnn"));
+}
+
+#[test]
+fn rnn_without_weights_or_with_bad_weights_refuses_to_play() {
+    let err = RrtMpc::init(config(0, green(), &[("predictor", "rnn")])).err().unwrap_or_default();
+    assert!(err.contains("needs model weights"), "{err}");
+    let mut c = config(0, green(), &[("predictor", "rnn")]);
+    c.assets.push(sds_sdk::Asset { name: "model".into(), data: b"not a model".to_vec() });
+    let err = RrtMpc::init(c).err().unwrap_or_default();
+    assert!(err.starts_with("asset `model`: "), "{err}");
 }
 
 #[test]

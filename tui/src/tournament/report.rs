@@ -89,6 +89,12 @@ pub struct Comparison {
     pub success: McNemar,
     /// Time to goal, A minus B, on pairs where both succeeded.
     pub time_to_goal: PairedDiff,
+    /// McNemar's test on "touched someone" (a live agent or a ghost).
+    pub contact: McNemar,
+    /// Closest approach, A minus B, px, on pairs where both met someone.
+    pub min_distance: PairedDiff,
+    /// Time inside personal space, A minus B, seconds.
+    pub personal_space: PairedDiff,
 }
 
 /// `summary.json`.
@@ -199,13 +205,27 @@ fn compare(plan: &Tournament, scenario: &str, a: usize, b: usize, runs: &Runs<'_
     let success: Vec<(bool, bool)> =
         paired.iter().map(|(x, y)| (x.outcome == Outcome::Success, y.outcome == Outcome::Success)).collect();
     let diffs: Vec<f64> = paired.iter().filter_map(|(x, y)| Some(x.time_to_goal? - y.time_to_goal?)).collect();
-    let seed = derive_seed(plan.seed, &[hash_str("paired"), hash_str(scenario), hash_str(la), hash_str(lb)]);
+    let touched = |r: &EntrantResult| r.collisions.agent + r.collisions.ghost > 0;
+    let contact: Vec<(bool, bool)> = paired.iter().map(|(x, y)| (touched(x), touched(y))).collect();
+    let closest: Vec<f64> = paired.iter().filter_map(|(x, y)| Some(x.min_distance? - y.min_distance?)).collect();
+    let space: Vec<f64> = paired.iter().map(|(x, y)| x.personal_space_time - y.personal_space_time).collect();
+    let seed = |metric: &str| {
+        derive_seed(plan.seed, &[hash_str("paired"), hash_str(scenario), hash_str(la), hash_str(lb), hash_str(metric)])
+    };
     Comparison {
         scenario: scenario.to_string(),
         a: la.clone(),
         b: lb.clone(),
         success: mcnemar(&success),
-        time_to_goal: paired_bootstrap(&diffs, plan.bootstrap, seed),
+        // The time-to-goal stream keeps its original seed, so earlier results reproduce.
+        time_to_goal: paired_bootstrap(
+            &diffs,
+            plan.bootstrap,
+            derive_seed(plan.seed, &[hash_str("paired"), hash_str(scenario), hash_str(la), hash_str(lb)]),
+        ),
+        contact: mcnemar(&contact),
+        min_distance: paired_bootstrap(&closest, plan.bootstrap, seed("min_distance")),
+        personal_space: paired_bootstrap(&space, plan.bootstrap, seed("personal_space")),
     }
 }
 
@@ -374,10 +394,38 @@ pub fn table(s: &Summary) -> String {
             .collect();
         out.push('\n');
         out.push_str(&grid(&headers, &rows));
+        let headers = [
+            "scenario",
+            "a vs b",
+            "touched only a / only b",
+            "mcnemar p",
+            "closest a-b px",
+            "p",
+            "personal space a-b s",
+            "p",
+        ];
+        let rows: Vec<Vec<String>> = s
+            .comparisons
+            .iter()
+            .map(|c| {
+                vec![
+                    c.scenario.clone(),
+                    format!("{} vs {}", c.a, c.b),
+                    format!("{} / {}", c.contact.a_only, c.contact.b_only),
+                    p_value(c.contact.p_exact),
+                    paired_cell(&c.min_distance, 1),
+                    p_value(c.min_distance.p),
+                    paired_cell(&c.personal_space, 2),
+                    p_value(c.personal_space.p),
+                ]
+            })
+            .collect();
+        out.push('\n');
+        out.push_str(&grid(&headers, &rows));
     }
     let _ = writeln!(
         out,
-        "\n{} of {} episode(s){}, seed {}; 95% percentile-bootstrap intervals ({} resamples); McNemar on paired success, paired bootstrap on time to goal",
+        "\n{} of {} episode(s){}, seed {}; 95% percentile-bootstrap intervals ({} resamples); McNemar on paired success and on paired contact, paired bootstrap with a sign-flip p on differences",
         s.episodes.done,
         s.episodes.expected,
         if s.episodes.spawn_failed > 0 {
@@ -389,6 +437,15 @@ pub fn table(s: &Summary) -> String {
         s.bootstrap
     );
     out
+}
+
+/// A paired difference with its interval, or `-` without pairs.
+fn paired_cell(t: &PairedDiff, digits: usize) -> String {
+    match (t.mean.is_nan(), t.lo.is_finite()) {
+        (true, _) => "-".to_string(),
+        (false, false) => format!("{:+.digits$}", t.mean),
+        (false, true) => format!("{:+.digits$} [{:+.digits$} {:+.digits$}]", t.mean, t.lo, t.hi),
+    }
 }
 
 fn cell(x: f64) -> String {
@@ -444,13 +501,13 @@ pub fn csv(s: &Summary) -> String {
 /// `comparisons.csv`: one pairwise comparison per line.
 pub fn comparisons_csv(s: &Summary) -> String {
     let mut out = String::from(
-        "scenario,a,b,pairs,a_only,b_only,mcnemar_p_exact,mcnemar_p_mid,time_to_goal_diff,time_to_goal_diff_lo,time_to_goal_diff_hi,time_to_goal_pairs,time_to_goal_p\n",
+        "scenario,a,b,pairs,a_only,b_only,mcnemar_p_exact,mcnemar_p_mid,time_to_goal_diff,time_to_goal_diff_lo,time_to_goal_diff_hi,time_to_goal_pairs,time_to_goal_p,contact_a_only,contact_b_only,contact_p_exact,min_distance_diff,min_distance_diff_lo,min_distance_diff_hi,min_distance_pairs,min_distance_p,personal_space_diff,personal_space_diff_lo,personal_space_diff_hi,personal_space_p\n",
     );
     for c in &s.comparisons {
         let (m, t) = (&c.success, &c.time_to_goal);
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv_field(&c.scenario),
             csv_field(&c.a),
             csv_field(&c.b),
@@ -463,7 +520,19 @@ pub fn comparisons_csv(s: &Summary) -> String {
             cell(t.lo),
             cell(t.hi),
             t.n,
-            cell(t.p)
+            cell(t.p),
+            c.contact.a_only,
+            c.contact.b_only,
+            cell(c.contact.p_exact),
+            cell(c.min_distance.mean),
+            cell(c.min_distance.lo),
+            cell(c.min_distance.hi),
+            c.min_distance.n,
+            cell(c.min_distance.p),
+            cell(c.personal_space.mean),
+            cell(c.personal_space.lo),
+            cell(c.personal_space.hi),
+            cell(c.personal_space.p)
         );
     }
     out

@@ -1,0 +1,230 @@
+//! The learned predictor for the planner: [`RnnPredictor`] runs a [`ModelSet`] on the observed history.
+//!
+//! Every agent seen on the latest tick whose goal the observation reveals, and for which the set
+//! holds a model, gets the network's prediction; the others get constant velocity. Windows of
+//! all agents served by one model go through one batched forward pass. The predicted actions
+//! (each spanning `horizon_stride` ticks) are expanded tick by tick, the last held beyond the
+//! model's 60 ticks, and rolled out through eq. 6 from the agent's latest observed pose.
+//!
+//! Cost control: the network costs about 0.26-0.4 ms per agent natively (GRU(64) → GRU(64) over
+//! 30 steps; measured with `examples/predict_bench.rs` on the shared 2-core machine), so 11
+//! agents every tick would be about 3-4 ms natively and 15-20 ms inside wasm. An agent's
+//! network prediction is therefore refreshed only every `refresh` ticks (default:
+//! `horizon_stride`, 6, the span of one predicted action), on the ticks where
+//! `(tick + id) % refresh == 0`, so the work is spread evenly over ticks (about 2 of 11 agents
+//! per tick, 0.7-0.9 ms natively) instead of arriving all at once; new agents are predicted at
+//! once. In between, the cached actions are shifted by the ticks elapsed (holding the last one)
+//! and rolled out again from the newest observed pose, so positions never lag the observation.
+
+use sds_planning::predict::{ConstantVelocity, History, Prediction, Predictor, rollout};
+use sds_planning::{Seen, SocialGoal};
+
+use crate::features::{FeatureConfig, Neighbour, TrackPoint, track_from_seen, window};
+use crate::model::{GoalScope, ModelError, PredictorModel};
+
+/// Id given to the observing agent itself when it is a neighbour in someone's window.
+pub const SELF_ID: u32 = u32::MAX;
+
+/// A blob of [`ModelSet::from_blobs`] that is not a model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("model {index}: {source}")]
+pub struct ModelSetError {
+    /// Position of the blob in the list.
+    pub index: usize,
+    /// What is wrong with it.
+    pub source: ModelError,
+}
+
+/// The models a predictor can use: at most one per goal and one conditioned.
+#[derive(Debug, Clone, Default)]
+pub struct ModelSet {
+    per_goal: [Option<PredictorModel>; 5],
+    conditioned: Option<PredictorModel>,
+}
+
+impl ModelSet {
+    /// An empty set (everything falls back to constant velocity).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Reads every blob as a model (the planner's assets); a later model of the same scope replaces an earlier one.
+    pub fn from_blobs<B: AsRef<[u8]>>(blobs: &[B]) -> Result<Self, ModelSetError> {
+        let mut set = Self::new();
+        for (index, b) in blobs.iter().enumerate() {
+            set.insert(PredictorModel::from_bytes(b.as_ref()).map_err(|source| ModelSetError { index, source })?);
+        }
+        Ok(set)
+    }
+
+    /// Adds a model in the slot its scope names.
+    pub fn insert(&mut self, model: PredictorModel) {
+        match model.meta.scope {
+            GoalScope::Goal(g) => self.per_goal[g.0.index()] = Some(model),
+            GoalScope::Conditioned => self.conditioned = Some(model),
+        }
+    }
+
+    /// True if the set holds no model.
+    pub fn is_empty(&self) -> bool {
+        self.conditioned.is_none() && self.per_goal.iter().all(Option::is_none)
+    }
+
+    /// The model for agents with `goal`: the per-goal one (the paper's choice) else the conditioned one.
+    pub fn model_for(&self, goal: SocialGoal) -> Option<&PredictorModel> {
+        self.per_goal[goal.index()].as_ref().or(self.conditioned.as_ref())
+    }
+
+    /// Slot of the model [`ModelSet::model_for`] returns: 0..5 per goal, 5 conditioned.
+    fn slot_for(&self, goal: SocialGoal) -> Option<usize> {
+        if self.per_goal[goal.index()].is_some() { Some(goal.index()) } else { self.conditioned.as_ref().map(|_| 5) }
+    }
+
+    fn slot(&self, slot: usize) -> Option<&PredictorModel> {
+        if slot < 5 { self.per_goal[slot].as_ref() } else { self.conditioned.as_ref() }
+    }
+
+    /// Observations per agent the planner's [`History`] must keep for these models.
+    pub fn history_ticks(&self) -> usize {
+        self.per_goal
+            .iter()
+            .chain([&self.conditioned])
+            .flatten()
+            .map(|m| m.features().history_ticks())
+            .max()
+            .unwrap_or(2)
+    }
+}
+
+/// A cached network prediction of one agent.
+#[derive(Debug, Clone)]
+struct Cached {
+    id: u32,
+    tick: u64,
+    slot: usize,
+    /// Tick-by-tick actions from `tick + 1` on, covering the model's horizon.
+    actions: Vec<(f64, f64)>,
+}
+
+/// The paper's learned predictor (`predictor = "rnn"`).
+#[derive(Debug, Clone)]
+pub struct RnnPredictor {
+    models: ModelSet,
+    refresh: u64,
+    cache: Vec<Cached>,
+    /// Forward passes run so far (one per model per tick that needed one), for tests and benchmarks.
+    pub forward_passes: u64,
+}
+
+impl RnnPredictor {
+    /// A predictor over `models`, refreshing each agent every `horizon_stride` ticks.
+    pub fn new(models: ModelSet) -> Self {
+        let refresh = [0, 1, 2, 3, 4, 5]
+            .iter()
+            .filter_map(|&s| models.slot(s))
+            .map(|m| m.features().horizon_stride)
+            .min()
+            .unwrap_or(1);
+        Self::with_refresh(models, refresh)
+    }
+
+    /// A predictor that re-runs the network for an agent every `refresh` ticks (1 = every tick).
+    pub fn with_refresh(models: ModelSet, refresh: usize) -> Self {
+        Self { models, refresh: refresh.max(1) as u64, cache: Vec::new(), forward_passes: 0 }
+    }
+
+    /// The models in use.
+    pub fn models(&self) -> &ModelSet {
+        &self.models
+    }
+
+    fn due(&self, id: u32, slot: usize, tick: u64) -> bool {
+        match self.cache.iter().find(|c| c.id == id) {
+            Some(c) if c.slot == slot && c.tick <= tick => {
+                let age = tick - c.tick;
+                age >= self.refresh || (tick + u64::from(id)).is_multiple_of(self.refresh)
+            }
+            _ => true,
+        }
+    }
+}
+
+/// Expands strided actions to ticks: each held `stride` ticks.
+fn per_tick(actions: &[(f64, f64)], stride: usize) -> Vec<(f64, f64)> {
+    actions.iter().flat_map(|&a| std::iter::repeat_n(a, stride.max(1))).collect()
+}
+
+/// `len` actions from `actions[skip..]`, holding the last (or standing if there is none).
+fn horizon_actions(actions: &[(f64, f64)], skip: usize, len: usize) -> Vec<(f64, f64)> {
+    let hold = actions.last().copied().unwrap_or((0.0, 0.0));
+    actions.iter().skip(skip).copied().chain(std::iter::repeat(hold)).take(len).collect()
+}
+
+impl Predictor for RnnPredictor {
+    fn name(&self) -> &'static str {
+        "rnn"
+    }
+
+    fn predict(&mut self, history: &History, horizon: usize) -> Vec<Prediction> {
+        let tick = history.tick();
+        let current: Vec<(u32, &[Seen])> = history.current().collect();
+        let tracks: Vec<(u32, Vec<TrackPoint>)> = current
+            .iter()
+            .map(|(id, t)| (*id, track_from_seen(t)))
+            .chain((!history.me().is_empty()).then(|| (SELF_ID, track_from_seen(history.me()))))
+            .collect();
+        // Which agents the network serves, and which of them need a fresh forward pass.
+        let mut batches: [Vec<usize>; 6] = Default::default();
+        let mut served = Vec::new();
+        for (i, (id, t)) in current.iter().enumerate() {
+            let Some(goal) = t.last().and_then(|s| s.goal) else { continue };
+            let Some(slot) = self.models.slot_for(goal) else { continue };
+            served.push(*id);
+            if self.due(*id, slot, tick) {
+                batches[slot].push(i);
+            }
+        }
+        for (slot, members) in batches.iter().enumerate() {
+            let Some(model) = self.models.slot(slot).filter(|_| !members.is_empty()) else { continue };
+            let cfg: &FeatureConfig = model.features();
+            let mut windows = Vec::with_capacity(members.len() * cfg.window_len());
+            for &i in members {
+                let (id, target) = (&tracks[i].0, &tracks[i].1);
+                let others: Vec<Neighbour<'_>> = tracks
+                    .iter()
+                    .filter(|(o, _)| o != id)
+                    .map(|(o, p)| Neighbour { id: *o, points: p.as_slice() })
+                    .collect();
+                let goal = current[i].1.last().and_then(|s| s.goal);
+                window(cfg, tick, target, &others, goal, &mut windows);
+            }
+            let actions = model.predict_actions(&windows, members.len());
+            self.forward_passes += 1;
+            for (k, &i) in members.iter().enumerate() {
+                let id = current[i].0;
+                let strided = &actions[k * cfg.horizon..(k + 1) * cfg.horizon];
+                let entry = Cached { id, tick, slot, actions: per_tick(strided, cfg.horizon_stride) };
+                match self.cache.iter_mut().find(|c| c.id == id) {
+                    Some(c) => *c = entry,
+                    None => self.cache.push(entry),
+                }
+            }
+        }
+        // Forget agents no longer seen, so the cache stays as small as the scene.
+        self.cache.retain(|c| served.contains(&c.id));
+        let mut cv = ConstantVelocity;
+        let fallback = cv.predict(history, horizon);
+        fallback
+            .into_iter()
+            .map(|p| {
+                let Some(c) = self.cache.iter().find(|c| c.id == p.id) else { return p };
+                let Some((_, track)) = current.iter().find(|(id, _)| *id == p.id) else { return p };
+                let last = track[track.len() - 1];
+                let skip = usize::try_from(tick.saturating_sub(c.tick)).unwrap_or(usize::MAX);
+                let actions = horizon_actions(&c.actions, skip, horizon);
+                let positions = rollout(last.state, &actions);
+                Prediction { id: p.id, radius: p.radius, actions, positions }
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,183 @@
+//! The model file (parameter count, round trip, refusals) and the planner's `RnnPredictor`.
+#![expect(clippy::unwrap_used, reason = "tests")]
+
+use std::collections::BTreeMap;
+
+use sds_nn::{Params, load_safetensors, save_safetensors};
+use sds_planning::predict::{ConstantVelocity, History, Predictor};
+use sds_planning::{Seen, SocialGoal, State};
+use sds_predictor::features::FeatureConfig;
+use sds_predictor::model::{GoalScope, ModelError, PredictorModel};
+use sds_predictor::rnn::{ModelSet, RnnPredictor};
+
+fn model(goal: SocialGoal, seed: u64) -> PredictorModel {
+    PredictorModel::new(FeatureConfig::default(), GoalScope::goal(goal), seed)
+}
+
+#[test]
+fn the_parameter_count_is_table_a2() {
+    let m = model(SocialGoal::GreenGem, 1);
+    let sizes: Vec<usize> = m.net.params().iter().map(|p| p.len()).collect();
+    let layer = |r: std::ops::Range<usize>| sizes[r].iter().sum::<usize>();
+    assert_eq!((layer(0..4), layer(4..8), layer(8..10), layer(10..12)), (18_048, 24_960, 2_600, 820));
+    assert_eq!(m.param_count(), 46_428);
+    let conditioned = PredictorModel::new(FeatureConfig::conditioned(), GoalScope::Conditioned, 1);
+    assert_eq!(conditioned.param_count(), 46_428 + 3 * 64 * 5);
+}
+
+fn windows(m: &PredictorModel, batch: usize) -> Vec<f32> {
+    (0..batch * m.features().window_len()).map(|i| ((i * 37 % 101) as f32 - 50.0) * 0.7).collect()
+}
+
+#[test]
+fn a_round_trip_gives_identical_outputs() {
+    let mut m = model(SocialGoal::Isolate, 3);
+    m.norm.in_mean[0] = 300.0;
+    m.norm.in_std[0] = 150.0;
+    m.norm.out_std[3] = 0.5;
+    m.meta.val_loss = vec![0.5, 0.25];
+    let back = PredictorModel::from_bytes(&m.to_bytes()).unwrap();
+    assert_eq!(back, m);
+    let x = windows(&m, 3);
+    let (a, b) = (m.predict_raw(&x, 3), back.predict_raw(&x, 3));
+    assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    let actions = back.predict_actions(&x, 3);
+    assert_eq!(actions.len(), 30);
+    assert!(actions.iter().all(|(v, w)| v.abs() <= 2.0 && w.abs() <= 2.0));
+}
+
+/// Rewrites a model file with one metadata field replaced, or one tensor dropped or shortened.
+fn tampered(meta: Option<(&str, &str, &str)>, tensor: Option<(&str, usize)>) -> Vec<u8> {
+    let st = load_safetensors(&model(SocialGoal::BlueGem, 1).to_bytes()).unwrap();
+    let mut md: BTreeMap<String, String> = st.metadata.clone();
+    if let Some((key, from, to)) = meta {
+        let v = md.get(key).unwrap().replace(from, to);
+        md.insert(key.to_string(), v);
+    }
+    let mut tensors = st.tensors.clone();
+    if let Some((name, keep)) = tensor {
+        let t = tensors.iter_mut().find(|t| t.name == name).unwrap();
+        t.data.truncate(keep);
+        t.shape = vec![keep];
+    }
+    tensors.retain(|t| !t.data.is_empty());
+    save_safetensors(&tensors, &md)
+}
+
+fn check_refused(bytes: &[u8], expected: &str) {
+    let e = PredictorModel::from_bytes(bytes).unwrap_err();
+    assert!(e.to_string().contains(expected), "{e}");
+}
+
+#[test]
+fn bad_files_are_refused_with_what_is_wrong() {
+    check_refused(b"not a model", "model tensors");
+    check_refused(&tampered(Some(("format", "sds-predictor", "other")), None), "format is `other`");
+    check_refused(
+        &tampered(Some(("meta", "\"feature_version\":1", "\"feature_version\":99")), None),
+        "feature version 99",
+    );
+    check_refused(&tampered(Some(("meta", "\"neighbours\":11", "\"neighbours\":10")), None), "gru0.w_ih");
+    check_refused(&tampered(None, Some(("norm.out_std", 19))), "norm.out_std");
+    check_refused(&tampered(None, Some(("norm.in_mean", 0))), "norm.in_mean");
+    check_refused(&tampered(Some(("meta", "\"goal_onehot\":false", "\"goal_onehot\":true")), None), "scope");
+    let e =
+        PredictorModel::from_bytes(&tampered(Some(("meta", "\"feature_version\":1", "\"feature_version\":99")), None));
+    assert_eq!(e.unwrap_err(), ModelError::FeatureVersion { found: 99 });
+}
+
+fn seen(tick: u64, x: f64, goal: Option<SocialGoal>) -> Seen {
+    Seen { tick, state: State { x, y: 100.0, theta: 0.0 }, last_action: Some((1.0, 0.0)), radius: 10.0, goal }
+}
+
+/// Three agents walking for 40 ticks: one gem seeker, one with an unknown goal, one with no model.
+fn history() -> History {
+    let mut h = History::new(60);
+    for t in 0..40u64 {
+        let x = t as f64;
+        h.observe_self(seen(t, 300.0, Some(SocialGoal::Isolate)));
+        h.observe(
+            t,
+            [
+                (1, seen(t, 100.0 + x, Some(SocialGoal::GreenGem))),
+                (2, seen(t, 200.0 + x, None)),
+                (3, seen(t, 50.0 + x, Some(SocialGoal::RedGem))),
+            ],
+        );
+    }
+    h
+}
+
+#[test]
+fn rnn_predicts_agents_with_a_known_goal_and_falls_back_to_cv() {
+    let h = history();
+    let set = ModelSet::from_blobs(&[model(SocialGoal::GreenGem, 5).to_bytes()]).unwrap();
+    let mut rnn = RnnPredictor::new(set);
+    let p = rnn.predict(&h, 75);
+    let cv = ConstantVelocity.predict(&h, 75);
+    assert_eq!(p.iter().map(|p| p.id).collect::<Vec<_>>(), vec![1, 2, 3]);
+    assert!(p.iter().all(|p| p.actions.len() == 75 && p.positions.len() == 75));
+    assert_ne!(p[0], cv[0], "the gem seeker is predicted by the network");
+    // Actions are held for 6 ticks, and the last beyond the model's 60.
+    assert_eq!(p[0].actions[0], p[0].actions[5]);
+    assert_eq!(p[0].actions[59], p[0].actions[74]);
+    assert_eq!((&p[1], &p[2]), (&cv[1], &cv[2]), "no goal shown, no model: constant velocity");
+    assert_eq!(rnn.forward_passes, 1);
+}
+
+#[test]
+fn a_conditioned_model_serves_every_goal_in_one_pass() {
+    let h = history();
+    let m = PredictorModel::new(FeatureConfig::conditioned(), GoalScope::Conditioned, 2);
+    let mut rnn = RnnPredictor::with_refresh(ModelSet::from_blobs(&[m.to_bytes()]).unwrap(), 1);
+    let p = rnn.predict(&h, 60);
+    let cv = ConstantVelocity.predict(&h, 60);
+    assert!(p[0] != cv[0] && p[2] != cv[2] && p[1] == cv[1]);
+    assert_eq!(rnn.forward_passes, 1);
+}
+
+#[test]
+fn between_refreshes_the_cached_actions_are_shifted_and_rolled_out_from_the_new_pose() {
+    let mut h = history();
+    let set = ModelSet::from_blobs(&[model(SocialGoal::GreenGem, 5).to_bytes()]).unwrap();
+    let mut rnn = RnnPredictor::with_refresh(set, 4);
+    let first = rnn.predict(&h, 60);
+    // Tick 40 with agent 1 at phase (40 + 1) % 4 != 0: no new forward pass.
+    h.observe(40, [(1, seen(40, 140.0, Some(SocialGoal::GreenGem)))]);
+    let second = rnn.predict(&h, 60);
+    assert_eq!(rnn.forward_passes, 1);
+    assert_eq!(second[0].actions[..59], first[0].actions[1..]);
+    assert_eq!(second[0].positions.len(), 60);
+}
+
+#[test]
+fn an_empty_set_is_constant_velocity() {
+    let h = history();
+    assert_eq!(RnnPredictor::new(ModelSet::new()).predict(&h, 30), ConstantVelocity.predict(&h, 30));
+}
+
+/// FNV-1a over the output bits.
+fn fingerprint(values: &[f32]) -> u64 {
+    values
+        .iter()
+        .flat_map(|v| v.to_bits().to_le_bytes())
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3))
+}
+
+/// The outputs of a seeded model on fixed windows, pinned: `sds-nn` computes with libm and in a
+/// fixed order, so a `wasm32-wasip2` build must reproduce these bits too (the planner's
+/// native-versus-wasm check compares against the same numbers).
+#[test]
+fn seeded_outputs_are_pinned_bit_for_bit() {
+    let m = model(SocialGoal::BlueGem, 42);
+    let y = m.predict_raw(&windows(&m, 2), 2);
+    assert_eq!(format!("{:016x}", fingerprint(&y)), "e36f5628cf3a654e");
+}
+
+#[test]
+fn a_bad_asset_is_named_by_its_position() {
+    let good = model(SocialGoal::RedGem, 1).to_bytes();
+    let e = ModelSet::from_blobs(&[good.as_slice(), b"junk"]).unwrap_err();
+    assert_eq!(e.index, 1);
+    assert!(e.to_string().starts_with("model 1: model tensors"), "{e}");
+}

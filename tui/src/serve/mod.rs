@@ -1,0 +1,440 @@
+//! `sds serve`: the game over SSH, with shared rooms and a live multiplayer room (docs/SERVE.md).
+//!
+//! Threads: a tokio runtime (two workers) runs russh; every session with a PTY gets its own thread
+//! that owns its `App`; one thread ticks the live room at 60 Hz; one thread writes recordings.
+//! Ctrl-C (or SIGTERM) stops the sessions first, so their runs are saved by the usual rules, then
+//! disconnects everyone and waits for the writes to finish.
+
+pub mod bench;
+pub mod client;
+pub mod config;
+pub mod input;
+pub mod keys;
+pub mod live;
+pub mod saver;
+pub mod server;
+pub mod session;
+
+use std::collections::BTreeMap;
+use std::net::{IpAddr, SocketAddr, ToSocketAddrs};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use sds_core::episode::Setup;
+
+use self::config::{Access, Limits};
+use self::live::{LiveRoom, RoomSetup};
+use self::saver::Saver;
+use crate::agents::Agents;
+use crate::catalog::Loaded;
+use crate::store::Store;
+
+/// Options of `sds serve`.
+#[derive(clap::Args, Debug, Clone)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Args {
+    /// Measure instead of serving: see `sds serve bench --help`.
+    #[command(subcommand)]
+    pub command: Option<ServeCommand>,
+    /// Address to listen on. Loopback by default; binding elsewhere needs --open or --authorized-keys.
+    #[arg(long, default_value = "127.0.0.1:2222")]
+    pub listen: String,
+    /// Admit only the public keys in this OpenSSH authorized_keys file.
+    #[arg(long, value_name = "FILE")]
+    pub authorized_keys: Option<PathBuf>,
+    /// Admit anyone, with any key or none; the SSH user name becomes the display name.
+    #[arg(long, conflicts_with = "authorized_keys")]
+    pub open: bool,
+    /// Scenario played (a bundled name or a .toml file).
+    #[arg(long, default_value = "three_rooms")]
+    pub scenario: String,
+    /// Room shared by solo and live games (default: the scenario's ghost room).
+    #[arg(long)]
+    pub room: Option<String>,
+    /// Host key file (default: ssh_host_ed25519_key in the data directory; created if missing).
+    #[arg(long, value_name = "FILE")]
+    pub host_key: Option<PathBuf>,
+    /// Concurrent connections, over all clients.
+    #[arg(long, default_value_t = 64)]
+    pub max_sessions: usize,
+    /// Concurrent connections from one IP address.
+    #[arg(long, default_value_t = 8)]
+    pub max_per_address: usize,
+    /// Seconds without input after which a session is closed.
+    #[arg(long, default_value_t = 300.0)]
+    pub idle_timeout: f64,
+    /// Key events accepted per second per session; more are dropped.
+    #[arg(long, default_value_t = 120.0)]
+    pub input_rate: f64,
+    /// Frames drawn per second per session, at most.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Bytes in flight to a client above which its frames are skipped.
+    #[arg(long, default_value_t = 262_144)]
+    pub max_pending_output: usize,
+    /// Unfinished runs of vanished players shorter than this (seconds of game time) are not saved.
+    #[arg(long, default_value_t = 5.0)]
+    pub min_ghost_seconds: f64,
+    /// Players in the live room at once.
+    #[arg(long, default_value_t = 32)]
+    pub max_live_players: usize,
+    /// Most recent recordings of the room replayed as ghosts in the live room.
+    #[arg(long, default_value_t = 64)]
+    pub live_ghosts: usize,
+}
+
+/// Subcommands of `sds serve`.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum ServeCommand {
+    /// Load test: start a server and connect many SSH clients to its live room (docs/BENCHMARKS.md).
+    Bench(bench::Args),
+}
+
+impl Args {
+    /// The limits these options set.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_sessions: self.max_sessions,
+            max_per_address: self.max_per_address,
+            idle_timeout: Duration::from_secs_f64(self.idle_timeout.max(1.0)),
+            input_rate: self.input_rate,
+            fps: self.fps,
+            max_pending_output: self.max_pending_output,
+            min_ghost_seconds: self.min_ghost_seconds,
+            max_live_players: self.max_live_players,
+            live_ghosts: self.live_ghosts,
+        }
+    }
+}
+
+/// Server-wide counters, printed at shutdown.
+#[derive(Debug, Default)]
+pub struct Stats {
+    /// Bytes handed to clients.
+    pub bytes: Arc<AtomicU64>,
+    /// Frames drawn.
+    pub frames: AtomicU64,
+    /// Frames skipped because a client was not keeping up.
+    pub skipped: AtomicU64,
+    /// Sessions served.
+    pub sessions: AtomicU64,
+}
+
+#[derive(Debug, Default)]
+struct Conns {
+    total: usize,
+    per_ip: BTreeMap<IpAddr, usize>,
+}
+
+/// What every connection and session shares.
+pub struct Shared {
+    /// Limits in force.
+    pub limits: Limits,
+    /// Who may connect.
+    pub access: Access,
+    /// The room store (read by sessions; writes go through `saver`).
+    pub store: Store,
+    /// The one writer of recordings.
+    pub saver: Arc<Saver>,
+    /// The scenario played.
+    pub loaded: Loaded,
+    /// The shared room.
+    pub room: String,
+    /// Agent kinds resolved to controllers.
+    pub agents: Arc<Agents>,
+    /// The live room.
+    pub live: Arc<LiveRoom>,
+    /// Set once the server is stopping.
+    pub stop: Arc<AtomicBool>,
+    /// Next connection id.
+    pub next_id: AtomicU64,
+    /// Counters.
+    pub stats: Stats,
+    conns: Mutex<Conns>,
+    threads: Mutex<Vec<JoinHandle<()>>>,
+}
+
+impl Shared {
+    /// Takes a connection slot for `ip`, or says why not.
+    fn admit(&self, ip: Option<IpAddr>) -> Result<(), String> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Err("the server is stopping".into());
+        }
+        let mut c = self.conns.lock().map_err(|_| "internal error".to_string())?;
+        if c.total >= self.limits.max_sessions {
+            return Err(format!("the server is full ({} sessions); try again soon", self.limits.max_sessions));
+        }
+        if let Some(ip) = ip {
+            let n = c.per_ip.entry(ip).or_insert(0);
+            if *n >= self.limits.max_per_address {
+                return Err(format!("too many sessions from {ip} (at most {})", self.limits.max_per_address));
+            }
+            *n += 1;
+        }
+        c.total += 1;
+        self.stats.sessions.fetch_add(1, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Gives back a slot taken by [`Shared::admit`].
+    fn release(&self, ip: Option<IpAddr>) {
+        if let Ok(mut c) = self.conns.lock() {
+            c.total = c.total.saturating_sub(1);
+            if let Some(ip) = ip
+                && let Some(n) = c.per_ip.get_mut(&ip)
+            {
+                *n = n.saturating_sub(1);
+                if *n == 0 {
+                    c.per_ip.remove(&ip);
+                }
+            }
+        }
+    }
+
+    /// Keeps a session thread's handle for shutdown.
+    fn track(&self, t: JoinHandle<()>) {
+        if let Ok(mut threads) = self.threads.lock() {
+            threads.retain(|t| !t.is_finished());
+            threads.push(t);
+        }
+    }
+
+    /// Waits for the session threads until `deadline`; returns how many were still running.
+    fn join_sessions(&self, deadline: Instant) -> usize {
+        let threads = self.threads.lock().map(|mut t| std::mem::take(&mut *t)).unwrap_or_default();
+        let mut left = 0;
+        for t in threads {
+            while !t.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            if t.is_finished() {
+                t.join().ok();
+            } else {
+                left += 1;
+            }
+        }
+        left
+    }
+}
+
+fn is_loopback(listen: &str) -> Result<bool> {
+    let addrs: Vec<SocketAddr> =
+        listen.to_socket_addrs().with_context(|| format!("--listen {listen}: not an address"))?.collect();
+    Ok(!addrs.is_empty() && addrs.iter().all(|a| a.ip().is_loopback()))
+}
+
+/// Runs `sds serve` until Ctrl-C or SIGTERM.
+pub fn main(args: Args, store: &Store, overrides: &BTreeMap<String, PathBuf>) -> Result<()> {
+    if let Some(ServeCommand::Bench(b)) = &args.command {
+        return bench::main(b);
+    }
+    let access = match (&args.authorized_keys, args.open) {
+        (Some(path), _) => Access::Keys(keys::AuthorizedKeys::read(path)?),
+        (None, true) => Access::Open,
+        (None, false) => {
+            if !is_loopback(&args.listen)? {
+                anyhow::bail!(
+                    "--listen {} is not a loopback address: say who may connect with --open or --authorized-keys FILE",
+                    args.listen
+                );
+            }
+            Access::Open
+        }
+    };
+    let limits = args.limits();
+    let mut loaded = crate::catalog::load(&args.scenario)?;
+    crate::agents::apply_overrides(&mut loaded.scenario, overrides);
+    if !loaded.scenario.agents.iter().any(|a| a.human) {
+        anyhow::bail!("scenario `{}` has no agent with `human = true` to play", loaded.scenario.name);
+    }
+    let room = args.room.clone().unwrap_or_else(|| crate::play::default_room(&loaded.scenario));
+    store.room_dir(&room)?;
+    let key_path = args.host_key.clone().unwrap_or_else(|| store.root().join(keys::HOST_KEY_FILE));
+    let (host_key, created) = keys::load_or_create_host_key(&key_path)?;
+    eprintln!(
+        "host key {} ({}): {}",
+        key_path.display(),
+        if created { "new" } else { "kept" },
+        keys::fingerprint(host_key.public_key())
+    );
+    let agents = Arc::new(Agents::new(loaded.base.clone(), overrides.clone())?);
+    if store.recording_files(&room)?.is_empty() {
+        // Seed the room before anyone connects, as `sds play` would on first use.
+        let factory = |s: &Setup| agents.controller(s);
+        let seeded =
+            crate::play::generate_room(store, &room, &loaded, "social", crate::play::SEED_PLAYERS, 0, &factory)
+                .with_context(|| format!("seeding room `{room}` with social players"))?;
+        eprintln!("new room {room}: {} social players joined first", seeded.len());
+    }
+    let saver = Arc::new(Saver::start(store.clone())?);
+    let stop = Arc::new(AtomicBool::new(false));
+    let room_data = store.load_room(&room)?;
+    let factory: live::SharedFactory = {
+        let agents = Arc::clone(&agents);
+        Arc::new(move |s: &Setup| agents.controller(s))
+    };
+    let (live, live_thread) = live::start(
+        RoomSetup {
+            loaded: loaded.clone(),
+            room: room.clone(),
+            ghosts: room_data.recordings,
+            max_ghosts: limits.live_ghosts,
+            max_players: limits.max_live_players,
+            min_ghost_seconds: limits.min_ghost_seconds,
+            seed: crate::play::clock_seed(),
+        },
+        factory,
+        Arc::clone(&saver),
+        Arc::clone(&stop),
+    )?;
+    let shared = Arc::new(Shared {
+        limits,
+        access,
+        store: store.clone(),
+        saver: Arc::clone(&saver),
+        loaded,
+        room,
+        agents,
+        live,
+        stop: Arc::clone(&stop),
+        next_id: AtomicU64::new(1),
+        stats: Stats::default(),
+        conns: Mutex::new(Conns::default()),
+        threads: Mutex::new(Vec::new()),
+    });
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .thread_name("sds-net")
+        .build()
+        .context("starting the network runtime")?;
+    let result = runtime.block_on(serve(Arc::clone(&shared), host_key, &args.listen));
+    // However serving ended, stop everything and finish the writes.
+    stop.store(true, Ordering::Relaxed);
+    let left = shared.join_sessions(Instant::now() + Duration::from_secs(5));
+    if left > 0 {
+        eprintln!("warning: {left} sessions did not stop in time");
+    }
+    live_thread.join().ok();
+    saver.finish();
+    runtime.shutdown_timeout(Duration::from_secs(1));
+    let s = &shared.stats;
+    eprintln!(
+        "served {} sessions: {} frames drawn, {} skipped for slow clients, {} bytes",
+        s.sessions.load(Ordering::Relaxed),
+        s.frames.load(Ordering::Relaxed),
+        s.skipped.load(Ordering::Relaxed),
+        s.bytes.load(Ordering::Relaxed)
+    );
+    result
+}
+
+async fn serve(shared: Arc<Shared>, host_key: russh::keys::PrivateKey, listen: &str) -> Result<()> {
+    use russh::MethodKind;
+    use russh::server::Server as _;
+    let methods: &[MethodKind] = match shared.access {
+        Access::Open => &[MethodKind::None, MethodKind::PublicKey],
+        Access::Keys(_) => &[MethodKind::PublicKey],
+    };
+    let config = russh::server::Config {
+        methods: methods.into(),
+        keys: vec![host_key],
+        auth_rejection_time: Duration::from_millis(500),
+        auth_rejection_time_initial: Some(Duration::ZERO),
+        inactivity_timeout: Some(shared.limits.idle_timeout + Duration::from_secs(60)),
+        keepalive_interval: Some(Duration::from_secs(15)),
+        keepalive_max: 3,
+        nodelay: true,
+        ..Default::default()
+    };
+    let listener = tokio::net::TcpListener::bind(listen).await.with_context(|| format!("listening on {listen}"))?;
+    let addr = listener.local_addr()?;
+    {
+        use std::io::Write;
+        let mut out = std::io::stdout();
+        writeln!(out, "sds serve: listening on {addr}")?;
+        out.flush()?;
+    }
+    eprintln!(
+        "room {} · {} · connect with: ssh -p {} play@{}",
+        shared.room,
+        match &shared.access {
+            Access::Open => "open to anyone who can reach this address".to_string(),
+            Access::Keys(k) => format!("{} authorized keys", k.len()),
+        },
+        addr.port(),
+        addr.ip()
+    );
+    let mut server = server::SdsServer { shared: Arc::clone(&shared) };
+    let running = server.run_on_socket(Arc::new(config), &listener);
+    let handle = running.handle();
+    tokio::select! {
+        r = running => r.context("serving")?,
+        () = stop_signal() => eprintln!("stopping: saving runs and closing sessions"),
+    }
+    // Sessions first, so each can end its run by the rules and say goodbye; then disconnect.
+    shared.stop.store(true, Ordering::Relaxed);
+    let waiter = Arc::clone(&shared);
+    let left = tokio::task::spawn_blocking(move || waiter.join_sessions(Instant::now() + Duration::from_secs(5)))
+        .await
+        .unwrap_or(0);
+    if left > 0 {
+        eprintln!("warning: {left} sessions did not stop in time");
+    }
+    handle.shutdown("the server is stopping".into());
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    Ok(())
+}
+
+async fn stop_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let mut term = signal(SignalKind::terminate()).ok();
+        let terminated = async {
+            match term.as_mut() {
+                Some(t) => {
+                    t.recv().await;
+                }
+                None => std::future::pending::<()>().await,
+            }
+        };
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            () = terminated => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: super::Args,
+    }
+
+    #[test]
+    fn option_defaults_are_the_documented_limits() {
+        let cli = Cli::parse_from(["serve"]);
+        assert_eq!(cli.args.limits(), super::Limits::default());
+        assert_eq!(cli.args.listen, "127.0.0.1:2222");
+    }
+
+    #[test]
+    fn only_loopback_is_implicitly_open() {
+        assert!(super::is_loopback("127.0.0.1:2222").unwrap());
+        assert!(super::is_loopback("[::1]:2222").unwrap());
+        assert!(!super::is_loopback("0.0.0.0:2222").unwrap());
+    }
+}
