@@ -115,6 +115,20 @@ pub struct App {
 }
 
 impl App {
+    /// Appends every present body's position to its trail (absent bodies lose theirs).
+    pub fn push_trails(&mut self) {
+        for (b, trail) in self.episode.world.bodies.iter().zip(self.trails.iter_mut()) {
+            if b.present {
+                trail.push_back(b.pose.position());
+                if trail.len() > TRAIL {
+                    trail.pop_front();
+                }
+            } else {
+                trail.clear();
+            }
+        }
+    }
+
     /// Starts a session; calls `init` on every controller.
     pub fn new(mode: Mode, title: String, mut episode: Episode, mut controllers: Vec<Box<dyn Controller>>) -> Self {
         episode.init(&mut controllers);
@@ -191,16 +205,7 @@ impl App {
         self.episode.tick(&mut self.controllers, &mut |slot| {
             if Some(slot) == human { keys.take().unwrap_or_default() } else { Vec::new() }
         });
-        for (b, trail) in self.episode.world.bodies.iter().zip(self.trails.iter_mut()) {
-            if b.present {
-                trail.push_back(b.pose.position());
-                if trail.len() > TRAIL {
-                    trail.pop_front();
-                }
-            } else {
-                trail.clear();
-            }
-        }
+        self.push_trails();
         if self.finished() {
             self.end();
         }

@@ -28,7 +28,7 @@ use super::config::Bucket;
 use super::input::{ESC_TIMEOUT, Parser};
 use super::live::{FromRoom, Leave, Snapshot, ToRoom};
 use super::saver::{Saved, keep_unfinished, run_seconds, saved_message};
-use crate::app::{App, Exit, Mode, Msg, TRAIL};
+use crate::app::{App, Exit, Mode, Msg};
 use crate::term::FRAME;
 
 /// What the connection sends the session thread.
@@ -571,16 +571,7 @@ fn view_snapshot(live: &mut Live, snap: &Snapshot, id: u64, room: &str, round: u
         live.generation = snap.generation;
         app.trails = vec![VecDeque::new(); n];
     }
-    for (b, trail) in app.episode.world.bodies.iter().zip(app.trails.iter_mut()) {
-        if b.present {
-            trail.push_back(b.pose.position());
-            if trail.len() > TRAIL {
-                trail.pop_front();
-            }
-        } else {
-            trail.clear();
-        }
-    }
+    app.push_trails();
     let mine = snap.tick.saturating_sub(me.joined) as f64 * sds_core::dynamics::DT;
     let limit = round as f64 * sds_core::dynamics::DT;
     app.notices = vec![format!("live: {} playing · your time {mine:.0}/{limit:.0} s", snap.players.len())];
