@@ -54,10 +54,34 @@ fn only_the_host_names_wasmtime_and_only_the_tui_names_the_terminal() {
 
 #[test]
 fn agents_know_only_the_interface_and_their_own_algorithms() {
-    for dir in ["sdk", "example", "greedy", "keyboard", "social", "planning", "rrt-mpc", "hostile"] {
+    for dir in ["sdk", "example", "greedy", "keyboard", "social", "planning", "rrt-mpc", "hostile", "nn"] {
         check_absent(
             &format!("agents/{dir}/src"),
             &["wasmtime", "sds_core", "sds_host", "ratatui", "std::fs", "std::net"],
         );
+    }
+}
+
+#[test]
+fn learning_agents_reach_the_simulator_only_behind_their_train_feature() {
+    // sds-dqn and sds-predictor are linked into guests and into the native trainers; only their
+    // `train` modules may name the simulator, and the guest build never enables that feature.
+    for (krate, gated) in [("dqn", &["train.rs"][..]), ("predictor", &["dataset.rs", "eval.rs", "train.rs"][..])] {
+        let dir = sds_tests::repo_root().join("agents").join(krate).join("src");
+        let mut files = Vec::new();
+        sources(&dir, &mut files);
+        let code =
+            |text: &str| text.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+        for (name, text) in &files {
+            let file = Path::new(name).file_name().and_then(|f| f.to_str()).unwrap_or_default();
+            if !gated.contains(&file) {
+                assert!(!code(text).contains("sds_core"), "{name} names sds_core outside the train feature");
+            }
+        }
+        let lib = fs::read_to_string(dir.join("lib.rs")).unwrap();
+        for module in gated {
+            let decl = format!("#[cfg(feature = \"train\")]\npub mod {};", module.trim_end_matches(".rs"));
+            assert!(lib.contains(&decl), "agents/{krate}/src/lib.rs must gate `{module}` behind `train`");
+        }
     }
 }
