@@ -27,7 +27,9 @@ def load(path):
 
 def track(rec):
     start = rec["start_tick"]
-    return {start + i: (f[0], f[1], f[2], f[3]) for i, f in enumerate(rec["frames"])}, rec["agent"]["radius"]
+    # A frame is [x, y, θ] or [x, y, θ, v_p, v_r] when an action led to it.
+    frames = rec["frames"]
+    return {start + i: (f[0], f[1], f[2], f[3] if len(f) > 3 else 0.0) for i, f in enumerate(frames)}, rec["agent"]["radius"]
 
 
 def velocity(tr, t):
