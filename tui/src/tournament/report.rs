@@ -374,11 +374,7 @@ pub fn table(s: &Summary) -> String {
             .iter()
             .map(|c| {
                 let t = &c.time_to_goal;
-                let diff = match (t.mean.is_nan(), t.lo.is_finite()) {
-                    (true, _) => "-".to_string(),
-                    (false, false) => format!("{:+.2}", t.mean),
-                    (false, true) => format!("{:+.2} [{:+.2} {:+.2}]", t.mean, t.lo, t.hi),
-                };
+                let diff = paired_cell(t, 2);
                 vec![
                     c.scenario.clone(),
                     format!("{} vs {}", c.a, c.b),
