@@ -7,6 +7,7 @@ pub mod agent;
 pub mod broadphase;
 pub mod dynamics;
 pub mod episode;
+pub mod ethucy;
 pub mod goal;
 pub mod map;
 pub mod metrics;

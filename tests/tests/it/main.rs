@@ -4,5 +4,6 @@
 mod bad_scenarios;
 mod determinism;
 mod dynamics;
+mod ethucy;
 mod events;
 mod invariants;
