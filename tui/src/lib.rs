@@ -6,6 +6,7 @@ pub mod agents;
 pub mod app;
 pub mod bench;
 pub mod catalog;
+pub mod ethucy;
 pub mod eval_predictor;
 pub mod input;
 pub mod play;

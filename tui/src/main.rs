@@ -99,6 +99,11 @@ enum Command {
         #[command(subcommand)]
         command: EvalCommand,
     },
+    /// Import recorded real-world trajectories as a room of ghosts.
+    Import {
+        #[command(subcommand)]
+        command: ImportCommand,
+    },
     /// Measure simulator throughput (ticks per second) in three_rooms, single thread.
     Bench {
         /// Simulated seconds per measured episode.
@@ -113,15 +118,25 @@ enum Command {
 #[derive(Subcommand)]
 enum TrainCommand {
     /// Train the DQN agent (the paper's pipeline 2) on a scenario.
-    Dqn(sds::train_dqn::DqnArgs),
+    Dqn(Box<sds::train_dqn::DqnArgs>),
     /// Train the GRU social predictor on recorded rooms (eq. 9-11, Table A.2).
     Predictor(sds::train_predictor::TrainPredictorArgs),
+    /// Train the goal-free GRU on the early part of every ETH/UCY scene, for the planner among real people.
+    Ethucy(sds::ethucy::TrainEthArgs),
+}
+
+#[derive(Subcommand)]
+enum ImportCommand {
+    /// An ETH/UCY scene file (`frame ped x y` in metres, 2.5 Hz) as recordings at 60 ticks per second.
+    Ethucy(sds::ethucy::ImportArgs),
 }
 
 #[derive(Subcommand)]
 enum EvalCommand {
     /// Action error, ADE and FDE of predictor models against constant velocity on test rooms.
     Predictor(sds::eval_predictor::EvalPredictorArgs),
+    /// The ETH/UCY benchmark (observe 8, predict 12, leave one scene out): constant velocity and the GRU, ADE/FDE in metres.
+    Ethucy(sds::ethucy::EvalArgs),
 }
 
 #[derive(Subcommand)]
@@ -314,6 +329,15 @@ fn main() -> Result<()> {
         }
         Some(Command::Eval { command: EvalCommand::Predictor(args) }) => {
             sds::eval_predictor::eval_main(&args, store.root())?;
+        }
+        Some(Command::Eval { command: EvalCommand::Ethucy(args) }) => {
+            sds::ethucy::eval_main(&args)?;
+        }
+        Some(Command::Train { command: TrainCommand::Ethucy(args) }) => {
+            sds::ethucy::train_main(&args)?;
+        }
+        Some(Command::Import { command: ImportCommand::Ethucy(args) }) => {
+            sds::ethucy::import_main(&args, &store)?;
         }
         Some(Command::Bench { seconds, json }) => {
             let rows = bench::run(seconds)?;

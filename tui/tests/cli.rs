@@ -130,3 +130,85 @@ fn rrt_mpc_alone_on_paper_fig3_reaches_the_gem_for_fifty_seeds_without_touching_
         assert_eq!(robot["faults"], 0, "seed {}: {robot}", r["seed"]);
     }
 }
+
+fn repo(path: &str) -> String {
+    format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn an_ethucy_scene_imports_as_ghosts_that_the_planner_crosses() {
+    let d = tempfile::tempdir().unwrap();
+    let fixture = repo("tests/data/ethucy/fixture.txt");
+    let o = sds(d.path(), &["import", "ethucy", &fixture, "--room", "fix", "--scale", "40"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("imported 3 pedestrians"), "{t}");
+    assert!(t.contains("fixture.txt:17: skipped: frame `oops`"), "bad rows are named by line: {t}");
+    assert!(t.contains("fixture.txt:16: same frame and pedestrian as line 5"), "{t}");
+    // A second import never mixes into (or overwrites) a room that holds runs.
+    let again = sds(d.path(), &["import", "ethucy", &fixture, "--room", "fix"]);
+    assert!(!again.status.success() && text(&again).contains("already holds 3 recordings"), "{}", text(&again));
+    assert_eq!(std::fs::read_dir(d.path().join("rooms/fix")).unwrap().count(), 3);
+    // A real scene segment: the planner crosses among its people.
+    let zara = repo("scenarios/data/ethucy/crowds_zara01.txt");
+    let o = sds(
+        d.path(),
+        &["import", "ethucy", &zara, "--room", "z", "--scale", "25", "--from", "288", "--duration", "30"],
+    );
+    assert!(o.status.success() && text(&o).contains("imported 15 pedestrians"), "{}", text(&o));
+    let scenario = repo("scenarios/ethucy_crossing.toml");
+    let o = sds(d.path(), &["run", &scenario, "--room", "z", "--seed", "3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("15 ghost(s)"), "{}", text(&o));
+    // Bad placement and missing files are errors that name the file.
+    let o = sds(d.path(), &["import", "ethucy", &zara, "--room", "big", "--scale", "100"]);
+    assert!(
+        !o.status.success() && text(&o).contains("crowds_zara01.txt") && text(&o).contains("--scale"),
+        "{}",
+        text(&o)
+    );
+    let o = sds(d.path(), &["import", "ethucy", "/no/such.txt", "--room", "x"]);
+    assert!(!o.status.success() && text(&o).contains("/no/such.txt"), "{}", text(&o));
+}
+
+#[test]
+fn eval_ethucy_reproduces_the_constant_velocity_anchor() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("eval");
+    let o = sds(d.path(), &["eval", "ethucy", "--cv-only", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("| **average** | | 0.52 / 1.14 |"), "{}", text(&o));
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(csv.starts_with("split,samples,cv_ade") && csv.lines().count() == 6, "{csv}");
+}
+
+#[test]
+fn eval_ethucy_trains_and_scores_both_models_on_a_split() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("eval");
+    let args = [
+        "eval",
+        "ethucy",
+        "--splits",
+        "hotel",
+        "--epochs",
+        "1",
+        "--max-samples",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = sds(d.path(), &args);
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    let row = &json["rows"][0];
+    for k in ["gru", "oracle"] {
+        let ade = row[k][0].as_f64().unwrap();
+        assert!(ade.is_finite() && ade > 0.0, "{k}: {row}");
+    }
+    for m in ["any", "conditioned"] {
+        let bytes = std::fs::read(out.join("hotel").join(format!("{m}.safetensors"))).unwrap();
+        let model = sds_predictor::PredictorModel::from_bytes(&bytes).unwrap();
+        assert!(model.features().relative && model.features().residual && model.features().history == 8);
+    }
+}

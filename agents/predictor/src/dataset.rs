@@ -180,7 +180,10 @@ impl Dataset {
             out.goals.push(self.goals[i]);
             out.starts.push(self.starts[i]);
             out.last_actions.push(self.last_actions[i]);
-            out.futures.extend_from_slice(&self.futures[i * h..(i + 1) * h]);
+            // Datasets built for training alone (ETH/UCY) carry no futures.
+            if let Some(f) = self.futures.get(i * h..(i + 1) * h) {
+                out.futures.extend_from_slice(f);
+            }
             out.room_of.push(self.room_of[i]);
         }
         out

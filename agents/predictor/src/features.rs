@@ -36,8 +36,9 @@
 //! Both callers convert into the neutral [`TrackPoint`] list: [`track_from_seen`] for the
 //! planner's `History`, and the dataset's conversion of a recording (feature `train`).
 
+use sds_planning::mpc::unicycle_tick;
 use sds_planning::predict::wrap_degrees;
-use sds_planning::{Seen, SocialGoal};
+use sds_planning::{Seen, SocialGoal, State};
 use serde::{Deserialize, Serialize};
 
 /// Version of the feature definition; a model trained on another version is refused.
@@ -67,11 +68,33 @@ pub struct FeatureConfig {
     pub neighbours: usize,
     /// Append the target's goal as a one-hot to every step (the goal-conditioned model).
     pub goal_onehot: bool,
+    /// Describe every step in the target's newest frame instead of the world's: positions
+    /// relative to its newest pose and rotated so that its heading points along +x, headings
+    /// relative to its newest heading, neighbours' offsets rotated alike.
+    ///
+    /// Off for the simulator's world, where the walls make absolute positions informative; on
+    /// for ETH/UCY, where every scene has its own coordinates and main walking directions, and
+    /// a model trained on four scenes must carry over to the fifth.
+    #[serde(default)]
+    pub relative: bool,
+    /// The network predicts each action minus the constant-velocity actions of
+    /// [`baseline_actions`], so an output of zero is the constant-velocity forecast.
+    #[serde(default)]
+    pub residual: bool,
 }
 
 impl Default for FeatureConfig {
     fn default() -> Self {
-        Self { history: 30, history_stride: 2, horizon: 10, horizon_stride: 6, neighbours: 11, goal_onehot: false }
+        Self {
+            history: 30,
+            history_stride: 2,
+            horizon: 10,
+            horizon_stride: 6,
+            neighbours: 11,
+            goal_onehot: false,
+            relative: false,
+            residual: false,
+        }
     }
 }
 
@@ -201,6 +224,9 @@ pub fn window(
     let slots = nearest(cfg, tick, me.x, me.y, candidates);
     let stride = cfg.history_stride.max(1) as u64;
     out.reserve(cfg.window_len());
+    // The frame of the newest pose: rotation by −θ (identity in the world frame).
+    let (rs, rc) = if cfg.relative { libm::sincos(-me.theta.to_radians()) } else { (0.0, 1.0) };
+    let rot = |dx: f64, dy: f64| (dx * rc - dy * rs, dx * rs + dy * rc);
     for k in 0..cfg.history {
         let back = (cfg.history - 1 - k) as u64 * stride;
         let s = tick.checked_sub(back);
@@ -210,12 +236,17 @@ pub fn window(
             None => (target[0], (0.0, 0.0)),
         };
         // libm, not the platform's: the same bits natively and inside wasm.
-        let (sin, cos) = libm::sincos(p.theta.to_radians());
-        out.extend_from_slice(&[p.x as f32, p.y as f32, sin as f32, cos as f32, v as f32, w as f32]);
+        let heading = if cfg.relative { p.theta - me.theta } else { p.theta };
+        let (sin, cos) = libm::sincos(heading.to_radians());
+        let (px, py) = if cfg.relative { rot(p.x - me.x, p.y - me.y) } else { (p.x, p.y) };
+        out.extend_from_slice(&[px as f32, py as f32, sin as f32, cos as f32, v as f32, w as f32]);
         for n in 0..cfg.neighbours {
             let rel = slots.get(n).and_then(|pts| s.and_then(|s| at_or_before(pts, s)).map(|i| &pts[i]));
             match rel {
-                Some(o) => out.extend_from_slice(&[(o.x - p.x) as f32, (o.y - p.y) as f32]),
+                Some(o) => {
+                    let (dx, dy) = rot(o.x - p.x, o.y - p.y);
+                    out.extend_from_slice(&[dx as f32, dy as f32]);
+                }
                 None => out.extend_from_slice(&[FAR.0, FAR.1]),
             }
         }
@@ -224,6 +255,55 @@ pub fn window(
         }
     }
     true
+}
+
+/// Blocks that move less than this (pixels) are standing: no move, no turn.
+pub const STANDING_PX: f64 = 1.0;
+
+/// The constant action `(v_p, v_r)` held for `ticks` ticks that takes `from` closest to `to`:
+/// the circular arc through both points tangent to the current heading (backwards when `to`
+/// lies behind), clamped to ±2; standing still under [`STANDING_PX`].
+pub fn arc_action(from: State, to: (f64, f64), ticks: usize) -> (f64, f64) {
+    let (dx, dy) = (to.0 - from.x, to.1 - from.y);
+    let len = (dx * dx + dy * dy).sqrt();
+    // Annotation jitter of a person standing still is not a turn to learn.
+    if len < STANDING_PX {
+        return (0.0, 0.0);
+    }
+    let alpha = wrap_degrees(libm::atan2(dy, dx).to_degrees() - from.theta);
+    // A point behind is reached backwards: the same arc geometry on the reversed heading.
+    let (alpha, sign) = if alpha.abs() > 90.0 { (wrap_degrees(alpha - 180.0), -1.0) } else { (alpha, 1.0) };
+    let a = alpha.to_radians();
+    let arc = if a.abs() < 1e-9 { len } else { len * a / libm::sin(a) };
+    let n = ticks.max(1) as f64;
+    ((sign * arc / n).clamp(-2.0, 2.0), (2.0 * alpha / n).clamp(-2.0, 2.0))
+}
+
+/// The constant-velocity actions of `target` at `tick` that residual models add to their
+/// output, one per horizon block: the last `history_stride` ticks' displacement repeated, each
+/// block reached by the arc of [`arc_action`] from where the previous block ends. Rolled out,
+/// they retrace constant velocity in positions from the current pose and heading, so a
+/// residual of zero *is* the constant-velocity forecast. A target seen for less than a stride
+/// stands.
+pub fn baseline_actions(cfg: &FeatureConfig, tick: u64, target: &[TrackPoint]) -> Vec<(f64, f64)> {
+    let stride = cfg.horizon_stride.max(1);
+    let mut out = vec![(0.0, 0.0); cfg.horizon];
+    let Some(i) = at_or_before(target, tick) else { return out };
+    let p = target[i];
+    let back = tick.checked_sub(cfg.history_stride.max(1) as u64).and_then(|s| at_or_before(target, s));
+    let Some(q) = back.map(|j| target[j]).filter(|q| q.tick < p.tick) else { return out };
+    let per = stride as f64 / (p.tick - q.tick) as f64;
+    let (dx, dy) = ((p.x - q.x) * per, (p.y - q.y) * per);
+    let mut state = State { x: p.x, y: p.y, theta: p.theta };
+    for (k, slot) in out.iter_mut().enumerate() {
+        let to = (p.x + (k + 1) as f64 * dx, p.y + (k + 1) as f64 * dy);
+        let (v, w) = arc_action(state, to, stride);
+        for _ in 0..stride {
+            state = unicycle_tick(state, v, w);
+        }
+        *slot = (v, w);
+    }
+    out
 }
 
 /// Appends the five-way one-hot of `goal` (zeros when unknown).

@@ -4,7 +4,8 @@
 //! The library does no IO, reads no clock and starts no threads: bytes and values in, values
 //! out, the same on native and `wasm32-wasip2`. With the `train` feature it also builds
 //! datasets from room recordings ([`dataset`]), trains deterministically ([`train`]) and
-//! evaluates against constant velocity ([`eval`]).
+//! evaluates against constant velocity ([`eval`]), on the simulator's rooms and on the ETH/UCY
+//! benchmark ([`ethucy`]).
 
 pub mod features;
 pub mod model;
@@ -12,6 +13,8 @@ pub mod rnn;
 
 #[cfg(feature = "train")]
 pub mod dataset;
+#[cfg(feature = "train")]
+pub mod ethucy;
 #[cfg(feature = "train")]
 pub mod eval;
 #[cfg(feature = "train")]

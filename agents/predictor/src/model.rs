@@ -24,6 +24,8 @@ pub enum GoalScope {
     Goal(SocialGoalName),
     /// One model for every goal, with the goal as a one-hot input.
     Conditioned,
+    /// One model for every agent, goal known or not, without a goal input (ETH/UCY's people).
+    Any,
 }
 
 /// A [`SocialGoal`] spelled as in scenarios, for the metadata.
@@ -56,19 +58,24 @@ impl GoalScope {
         match self {
             GoalScope::Goal(g) => g.0.name(),
             GoalScope::Conditioned => "conditioned",
+            GoalScope::Any => "any",
         }
     }
 
     /// The scope spelled `name` (a goal name or `conditioned`).
     pub fn from_name(name: &str) -> Option<Self> {
-        if name == "conditioned" { Some(GoalScope::Conditioned) } else { SocialGoal::from_name(name).map(Self::goal) }
+        match name {
+            "conditioned" => Some(GoalScope::Conditioned),
+            "any" => Some(GoalScope::Any),
+            _ => SocialGoal::from_name(name).map(Self::goal),
+        }
     }
 
     /// True if the model is meant for agents with `goal`.
     pub fn covers(&self, goal: SocialGoal) -> bool {
         match self {
             GoalScope::Goal(g) => g.0 == goal,
-            GoalScope::Conditioned => true,
+            GoalScope::Conditioned | GoalScope::Any => true,
         }
     }
 }
@@ -283,5 +290,20 @@ impl PredictorModel {
         let y = self.predict_raw(windows, batch);
         let clean = |x: f32| if x.is_finite() { f64::from(x).clamp(-2.0, 2.0) } else { 0.0 };
         y.chunks_exact(2 * h).flat_map(|row| (0..h).map(move |k| (clean(row[k]), clean(row[h + k])))).collect()
+    }
+
+    /// Adds each sample's baseline actions (one per block, from
+    /// [`crate::features::baseline_actions`]) to its `horizon` predicted actions when the model
+    /// is residual (`features().residual`), clamped to ±2; otherwise leaves them as they are.
+    pub fn add_baselines(&self, actions: &mut [(f64, f64)], baselines: &[Vec<(f64, f64)>]) {
+        if !self.features().residual {
+            return;
+        }
+        let h = self.features().horizon.max(1);
+        for (row, base) in actions.chunks_exact_mut(h).zip(baselines) {
+            for (a, b) in row.iter_mut().zip(base) {
+                *a = ((a.0 + b.0).clamp(-2.0, 2.0), (a.1 + b.1).clamp(-2.0, 2.0));
+            }
+        }
     }
 }

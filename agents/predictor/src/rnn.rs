@@ -1,7 +1,8 @@
 //! The learned predictor for the planner: [`RnnPredictor`] runs a [`ModelSet`] on the observed history.
 //!
-//! Every agent seen on the latest tick whose goal the observation reveals, and for which the set
-//! holds a model, gets the network's prediction; the others get constant velocity. Windows of
+//! Every agent seen on the latest tick for which the set holds a model (a per-goal or the
+//! conditioned one when the observation reveals its goal, else the goal-free one) gets the
+//! network's prediction; the others get constant velocity. Windows of
 //! all agents served by one model go through one batched forward pass. The predicted actions
 //! (each spanning `horizon_stride` ticks) are expanded tick by tick, the last held beyond the
 //! model's 60 ticks, and rolled out through eq. 6 from the agent's latest observed pose.
@@ -19,7 +20,7 @@
 use sds_planning::predict::{ConstantVelocity, History, Prediction, Predictor, rollout};
 use sds_planning::{Seen, SocialGoal};
 
-use crate::features::{FeatureConfig, Neighbour, TrackPoint, track_from_seen, window};
+use crate::features::{FeatureConfig, Neighbour, TrackPoint, baseline_actions, track_from_seen, window};
 use crate::model::{GoalScope, ModelError, PredictorModel};
 
 /// Id given to the observing agent itself when it is a neighbour in someone's window.
@@ -35,12 +36,16 @@ pub struct ModelSetError {
     pub source: ModelError,
 }
 
-/// The models a predictor can use: at most one per goal and one conditioned.
+/// The models a predictor can use: at most one per goal, one conditioned and one goal-free.
 #[derive(Debug, Clone, Default)]
 pub struct ModelSet {
     per_goal: [Option<PredictorModel>; 5],
     conditioned: Option<PredictorModel>,
+    any: Option<PredictorModel>,
 }
+
+/// Slot of the goal-free model in [`ModelSet`]'s numbering (0..5 per goal, 5 conditioned).
+const ANY_SLOT: usize = 6;
 
 impl ModelSet {
     /// An empty set (everything falls back to constant velocity).
@@ -62,33 +67,44 @@ impl ModelSet {
         match model.meta.scope {
             GoalScope::Goal(g) => self.per_goal[g.0.index()] = Some(model),
             GoalScope::Conditioned => self.conditioned = Some(model),
+            GoalScope::Any => self.any = Some(model),
         }
     }
 
     /// True if the set holds no model.
     pub fn is_empty(&self) -> bool {
-        self.conditioned.is_none() && self.per_goal.iter().all(Option::is_none)
+        self.conditioned.is_none() && self.any.is_none() && self.per_goal.iter().all(Option::is_none)
     }
 
-    /// The model for agents with `goal`: the per-goal one (the paper's choice) else the conditioned one.
+    /// The model for agents with `goal`: the per-goal one (the paper's choice), else the
+    /// conditioned one, else the goal-free one.
     pub fn model_for(&self, goal: SocialGoal) -> Option<&PredictorModel> {
-        self.per_goal[goal.index()].as_ref().or(self.conditioned.as_ref())
+        self.slot_for(Some(goal)).and_then(|s| self.slot(s))
     }
 
-    /// Slot of the model [`ModelSet::model_for`] returns: 0..5 per goal, 5 conditioned.
-    fn slot_for(&self, goal: SocialGoal) -> Option<usize> {
-        if self.per_goal[goal.index()].is_some() { Some(goal.index()) } else { self.conditioned.as_ref().map(|_| 5) }
+    /// Slot of the model for an agent whose goal is `goal` (`None`: not revealed): 0..5 per
+    /// goal, 5 conditioned, 6 goal-free.
+    fn slot_for(&self, goal: Option<SocialGoal>) -> Option<usize> {
+        match goal {
+            Some(g) if self.per_goal[g.index()].is_some() => Some(g.index()),
+            Some(_) if self.conditioned.is_some() => Some(5),
+            _ => self.any.as_ref().map(|_| ANY_SLOT),
+        }
     }
 
     fn slot(&self, slot: usize) -> Option<&PredictorModel> {
-        if slot < 5 { self.per_goal[slot].as_ref() } else { self.conditioned.as_ref() }
+        match slot {
+            0..5 => self.per_goal[slot].as_ref(),
+            5 => self.conditioned.as_ref(),
+            _ => self.any.as_ref(),
+        }
     }
 
     /// Observations per agent the planner's [`History`] must keep for these models.
     pub fn history_ticks(&self) -> usize {
         self.per_goal
             .iter()
-            .chain([&self.conditioned])
+            .chain([&self.conditioned, &self.any])
             .flatten()
             .map(|m| m.features().history_ticks())
             .max()
@@ -119,12 +135,8 @@ pub struct RnnPredictor {
 impl RnnPredictor {
     /// A predictor over `models`, refreshing each agent every `horizon_stride` ticks.
     pub fn new(models: ModelSet) -> Self {
-        let refresh = [0, 1, 2, 3, 4, 5]
-            .iter()
-            .filter_map(|&s| models.slot(s))
-            .map(|m| m.features().horizon_stride)
-            .min()
-            .unwrap_or(1);
+        let refresh =
+            (0..=ANY_SLOT).filter_map(|s| models.slot(s)).map(|m| m.features().horizon_stride).min().unwrap_or(1);
         Self::with_refresh(models, refresh)
     }
 
@@ -174,11 +186,10 @@ impl Predictor for RnnPredictor {
             .chain((!history.me().is_empty()).then(|| (SELF_ID, track_from_seen(history.me()))))
             .collect();
         // Which agents the network serves, and which of them need a fresh forward pass.
-        let mut batches: [Vec<usize>; 6] = Default::default();
+        let mut batches: [Vec<usize>; ANY_SLOT + 1] = Default::default();
         let mut served = Vec::new();
         for (i, (id, t)) in current.iter().enumerate() {
-            let Some(goal) = t.last().and_then(|s| s.goal) else { continue };
-            let Some(slot) = self.models.slot_for(goal) else { continue };
+            let Some(slot) = self.models.slot_for(t.last().and_then(|s| s.goal)) else { continue };
             served.push(*id);
             if self.due(*id, slot, tick) {
                 batches[slot].push(i);
@@ -198,7 +209,10 @@ impl Predictor for RnnPredictor {
                 let goal = current[i].1.last().and_then(|s| s.goal);
                 window(cfg, tick, target, &others, goal, &mut windows);
             }
-            let actions = model.predict_actions(&windows, members.len());
+            let mut actions = model.predict_actions(&windows, members.len());
+            let baselines: Vec<Vec<(f64, f64)>> =
+                members.iter().map(|&i| baseline_actions(cfg, tick, &tracks[i].1)).collect();
+            model.add_baselines(&mut actions, &baselines);
             self.forward_passes += 1;
             for (k, &i) in members.iter().enumerate() {
                 let id = current[i].0;

@@ -88,7 +88,7 @@ struct Split {
 fn pick<'a>(data: &'a Dataset, scope: GoalScope, max: Option<usize>, rng: &mut Rng) -> Cow<'a, Dataset> {
     let d = match scope {
         GoalScope::Goal(g) => Cow::Owned(data.for_goal(Some(g.0))),
-        GoalScope::Conditioned => Cow::Borrowed(data),
+        GoalScope::Conditioned | GoalScope::Any => Cow::Borrowed(data),
     };
     match max {
         Some(m) if d.len() > m => {

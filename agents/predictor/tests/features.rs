@@ -9,7 +9,16 @@ fn pt(tick: u64, x: f64, y: f64, theta: f64, action: Option<(f64, f64)>) -> Trac
 
 /// 3 steps 2 ticks apart, 3 neighbour slots (12 inputs), 2 targets of 2 ticks each.
 fn tiny(goal_onehot: bool) -> FeatureConfig {
-    FeatureConfig { history: 3, history_stride: 2, horizon: 2, horizon_stride: 2, neighbours: 3, goal_onehot }
+    FeatureConfig {
+        history: 3,
+        history_stride: 2,
+        horizon: 2,
+        horizon_stride: 2,
+        neighbours: 3,
+        goal_onehot,
+        relative: false,
+        residual: false,
+    }
 }
 
 fn check_window(cfg: &FeatureConfig, tick: u64, target: &[TrackPoint], others: &[Neighbour<'_>], expected: &[f32]) {
@@ -132,4 +141,79 @@ fn normalisation_guards_constant_features_and_leaves_the_one_hot() {
     assert_eq!((n.in_mean[0], n.in_std[0], n.in_mean[1], n.in_std[1]), (1.0, 1.0, 5.0, 1.0));
     assert_eq!((n.in_mean[6], n.in_std[6]), (0.0, 1.0));
     assert_eq!((n.out_mean.clone(), n.out_std.clone()), (vec![2.0, 2.0], vec![1.0, 1.0]));
+}
+
+mod frame {
+    use super::*;
+    use proptest::prelude::*;
+    use sds_predictor::features::baseline_actions;
+
+    /// A turned copy of a scene: every point rotated by `deg` about `(cx, cy)`, headings turned too.
+    fn turned(points: &[TrackPoint], deg: f64, cx: f64, cy: f64) -> Vec<TrackPoint> {
+        let (s, c) = deg.to_radians().sin_cos();
+        points
+            .iter()
+            .map(|p| {
+                let (dx, dy) = (p.x - cx, p.y - cy);
+                pt(p.tick, cx + dx * c - dy * s, cy + dx * s + dy * c, p.theta + deg, p.action)
+            })
+            .collect()
+    }
+
+    fn walk(x0: f64, y0: f64, theta: f64, turn: f64) -> Vec<TrackPoint> {
+        let mut out = Vec::new();
+        let (mut x, mut y, mut th) = (x0, y0, theta);
+        for t in 0..12u64 {
+            out.push(pt(t, x, y, th, Some((1.0, turn))));
+            x += th.to_radians().cos();
+            y += th.to_radians().sin();
+            th += turn;
+        }
+        out
+    }
+
+    proptest! {
+        /// In the target's own frame a scene and any rotated, shifted copy of it give the same window.
+        #[test]
+        fn relative_windows_do_not_depend_on_the_world_frame(
+            deg in -180.0f64..180.0, cx in 0.0f64..600.0, cy in 0.0f64..600.0,
+            theta in -180.0f64..180.0, turn in -2.0f64..2.0,
+        ) {
+            let cfg = FeatureConfig { relative: true, ..tiny(false) };
+            let me = walk(300.0, 300.0, theta, turn);
+            let other = walk(320.0, 290.0, theta + 90.0, -turn);
+            let mut a = Vec::new();
+            window(&cfg, 11, &me, &[Neighbour { id: 1, points: &other }], None, &mut a);
+            let (me2, other2) = (turned(&me, deg, cx, cy), turned(&other, deg, cx, cy));
+            let mut b = Vec::new();
+            window(&cfg, 11, &me2, &[Neighbour { id: 1, points: &other2 }], None, &mut b);
+            for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+                prop_assert!((x - y).abs() < 1e-3, "feature {}: {} vs {}", k, x, y);
+            }
+            // The newest step is the origin, heading along +x.
+            let newest = &a[2 * cfg.inputs()..];
+            prop_assert!(newest[0].abs() < 1e-6 && newest[1].abs() < 1e-6 && (newest[3] - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn the_baseline_retraces_constant_velocity_from_the_current_heading() {
+        use sds_planning::State;
+        use sds_planning::predict::rollout;
+        let cfg = FeatureConfig { history_stride: 24, horizon: 3, horizon_stride: 24, ..tiny(false) };
+        // Moving (12, 16) px per 24 ticks (53°) but heading 30°: the arcs bend onto the line of motion.
+        let track = vec![pt(0, 0.0, 0.0, 30.0, None), pt(24, 12.0, 16.0, 30.0, None)];
+        let b = baseline_actions(&cfg, 24, &track);
+        let per: Vec<(f64, f64)> = b.iter().flat_map(|&a| std::iter::repeat_n(a, 24)).collect();
+        let rolled = rollout(State { x: 12.0, y: 16.0, theta: 30.0 }, &per);
+        for k in 1..=3 {
+            let q = rolled[24 * k - 1];
+            let want = (12.0 + 12.0 * k as f64, 16.0 + 16.0 * k as f64);
+            assert!((q.x - want.0).abs() < 1.0 && (q.y - want.1).abs() < 1.0, "block {k}: {q:?} vs {want:?}");
+        }
+        // Standing still, or seen for less than a stride: no move.
+        let still = vec![pt(0, 5.0, 5.0, 0.0, None), pt(24, 5.2, 5.0, 0.0, None)];
+        assert_eq!(baseline_actions(&cfg, 24, &still), vec![(0.0, 0.0); 3]);
+        assert_eq!(baseline_actions(&cfg, 0, &track), vec![(0.0, 0.0); 3]);
+    }
 }

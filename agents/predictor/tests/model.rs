@@ -181,3 +181,29 @@ fn a_bad_asset_is_named_by_its_position() {
     assert_eq!(e.index, 1);
     assert!(e.to_string().starts_with("model 1: model tensors"), "{e}");
 }
+
+#[test]
+fn a_goal_free_model_serves_agents_whose_goal_is_unknown_and_yields_to_goal_models() {
+    let h = history();
+    let any = PredictorModel::new(FeatureConfig::default(), GoalScope::Any, 3);
+    let set = ModelSet::from_blobs(&[any.to_bytes(), model(SocialGoal::GreenGem, 5).to_bytes()]).unwrap();
+    let mut rnn = RnnPredictor::with_refresh(set, 1);
+    let p = rnn.predict(&h, 60);
+    let cv = ConstantVelocity.predict(&h, 60);
+    assert!(p.iter().zip(&cv).all(|(a, b)| a != b), "every agent is predicted by a network");
+    assert_eq!(rnn.forward_passes, 2, "the gem seeker by its goal's model, the other two by the goal-free one");
+    assert_eq!(GoalScope::from_name("any"), Some(GoalScope::Any));
+}
+
+#[test]
+fn a_residual_model_adds_the_baseline_action() {
+    let cfg = FeatureConfig { residual: true, horizon: 2, ..FeatureConfig::default() };
+    let m = PredictorModel::new(cfg, GoalScope::Any, 1);
+    let mut a = vec![(0.5, 0.1), (0.25, -0.1), (1.9, 1.5), (0.0, 0.0)];
+    m.add_baselines(&mut a, &[vec![(1.0, 0.0), (1.0, 0.0)], vec![(0.5, 1.0), (0.5, 1.0)]]);
+    assert_eq!(a, vec![(1.5, 0.1), (1.25, -0.1), (2.0, 2.0), (0.5, 1.0)], "added and clamped to ±2");
+    let plain = PredictorModel::new(FeatureConfig::default(), GoalScope::Any, 1);
+    let mut b = vec![(0.5, 0.1)];
+    plain.add_baselines(&mut b, &[vec![(1.0, 1.0)]]);
+    assert_eq!(b, vec![(0.5, 0.1)], "a model that is not residual is left alone");
+}

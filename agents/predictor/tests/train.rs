@@ -16,7 +16,16 @@ use sds_predictor::train::{TrainConfig, Trainer};
 
 /// A small shape so that tests train in seconds: 8 steps, 2 neighbours, 4 targets of 3 ticks.
 fn shape() -> FeatureConfig {
-    FeatureConfig { history: 8, history_stride: 2, horizon: 4, horizon_stride: 3, neighbours: 2, goal_onehot: false }
+    FeatureConfig {
+        history: 8,
+        history_stride: 2,
+        horizon: 4,
+        horizon_stride: 3,
+        neighbours: 2,
+        goal_onehot: false,
+        relative: false,
+        residual: false,
+    }
 }
 
 /// A scripted walker: speed oscillating with a goal-specific period, a goal-specific turn.

@@ -66,7 +66,9 @@ fn agents_know_only_the_interface_and_their_own_algorithms() {
 fn learning_agents_reach_the_simulator_only_behind_their_train_feature() {
     // sds-dqn and sds-predictor are linked into guests and into the native trainers; only their
     // `train` modules may name the simulator, and the guest build never enables that feature.
-    for (krate, gated) in [("dqn", &["train.rs"][..]), ("predictor", &["dataset.rs", "eval.rs", "train.rs"][..])] {
+    for (krate, gated) in
+        [("dqn", &["train.rs"][..]), ("predictor", &["dataset.rs", "ethucy.rs", "eval.rs", "train.rs"][..])]
+    {
         let dir = sds_tests::repo_root().join("agents").join(krate).join("src");
         let mut files = Vec::new();
         sources(&dir, &mut files);
