@@ -13,6 +13,7 @@ pub const SCENARIOS: &[(&str, &str)] = &[
     ("paper_fig3", include_str!("../../scenarios/paper_fig3.toml")),
     ("paper_fig5", include_str!("../../scenarios/paper_fig5.toml")),
     ("paper_fig6", include_str!("../../scenarios/paper_fig6.toml")),
+    ("ethucy_crossing", include_str!("../../scenarios/ethucy_crossing.toml")),
 ];
 
 /// Map files shipped in `scenarios/maps/`.
