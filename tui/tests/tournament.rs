@@ -273,6 +273,26 @@ fn the_shipped_paper_tournament_resolves_every_entrant() {
 }
 
 #[test]
+fn the_shipped_ethucy_tournament_resolves_every_entrant_and_room() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/tournaments/ethucy.toml");
+    let prep = config::load(&file).unwrap();
+    let labels: Vec<&str> = prep.plan.entrants.iter().map(|e| e.label.as_str()).collect();
+    assert_eq!(labels, ["cv", "rnn (ETH/UCY)"]);
+    let rooms: Vec<&str> = prep.plan.scenarios.iter().filter_map(|s| s.room.as_deref()).collect();
+    // The import script creates exactly the rooms the tournament replays.
+    let script = std::fs::read_to_string(file.with_file_name("ethucy_rooms.sh")).unwrap();
+    let imported: Vec<&str> =
+        script.lines().filter(|l| l.starts_with("imp ")).filter_map(|l| l.split_whitespace().nth(2)).collect();
+    assert_eq!(rooms, imported);
+    let agents = Agents::new(None, Default::default()).unwrap();
+    let wasm = |s: &Setup| agents.controller(s);
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::new(dir.path().join("data"));
+    let r = run(&prep, &store, &wasm, &RunOptions { limit: Some(0), ..opts(&dir.path().join("out"), 1) }).unwrap();
+    assert_eq!((r.ran, r.summary.episodes.expected), (0, 2 * 10 * 40));
+}
+
+#[test]
 fn statistics_match_known_values() {
     // McNemar on 1 vs 9 discordant pairs: exact p = 22/1024, mid-p = 12/1024.
     let mut pairs = vec![(true, false)];
