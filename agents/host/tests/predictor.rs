@@ -83,12 +83,30 @@ fn observe(history: &mut History, obs: &Observation, radius: f64) {
 #[test]
 fn wasm_and_native_gru_predictions_agree() {
     let model = PredictorModel::new(FeatureConfig::conditioned(), GoalScope::Conditioned, 42);
-    let bytes = model.to_bytes();
+    check_agreement(SCENARIO, model.to_bytes());
+}
+
+/// The shipped ETH/UCY model: goal-free (serves walkers whose goal is hidden), in the walker's
+/// own frame, residual over constant velocity, 24-tick strides.
+#[test]
+fn wasm_and_native_agree_with_the_goal_free_residual_ethucy_model() {
+    let file = format!("{}/../../scenarios/weights/ethucy/any.safetensors", env!("CARGO_MANIFEST_DIR"));
+    let bytes = std::fs::read(&file).expect("shipped model");
+    let model = PredictorModel::from_bytes(&bytes).expect("model reads");
+    let f = model.features();
+    assert!(model.meta.scope == GoalScope::Any && f.relative && f.residual && f.history_stride == 24);
+    let hidden = SCENARIO
+        .replace("goals_visible = true", "goals_visible = false")
+        .replace("time_limit = 2.0", "time_limit = 3.0");
+    check_agreement(&hidden, bytes);
+}
+
+fn check_agreement(scenario_text: &str, bytes: Vec<u8>) {
     let load_map = |name: &str| {
         let file = format!("{}/../../scenarios/maps/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         std::fs::read_to_string(&file).ok().map(|text| (file, text))
     };
-    let scenario = parse_scenario(SCENARIO, "rnn_agreement.toml", &load_map).expect("scenario parses");
+    let scenario = parse_scenario(scenario_text, "rnn_agreement.toml", &load_map).expect("scenario parses");
     let mut episode = Episode::new(&scenario, &[], 9).expect("agents spawn");
     episode.setups[0].config.assets.push(Asset { name: "model".into(), data: bytes.clone() });
 
