@@ -14,8 +14,8 @@ use sds_core::ethucy::{ImportConfig, Scene, import, parse};
 use sds_core::scenario::parse_map;
 use sds_predictor::dataset::Dataset;
 use sds_predictor::ethucy::{
-    BENCH_SCALE, FILES, SPLITS, Sample, SceneData, ade_fde, cv_prediction, dataset, features, model_predictions,
-    sgan_samples, time_split,
+    BENCH_SCALE, Baseline, FILES, SPLITS, Sample, SceneData, ade_fde, cv_prediction, dataset, features,
+    model_predictions, sgan_samples, time_split,
 };
 use sds_predictor::model::{GoalScope, PredictorModel};
 use sds_predictor::train::{TrainConfig, Trainer};
@@ -293,13 +293,13 @@ fn train_model(
 }
 
 /// Windows of the given files' time ranges, as one dataset.
-fn datasets(scenes: &[SceneData], pick: impl Fn(&Scene) -> (i64, i64)) -> (Dataset, usize) {
+fn datasets(scenes: &[SceneData], baseline: Baseline, pick: impl Fn(&Scene) -> (i64, i64)) -> (Dataset, usize) {
     let mut out = Dataset::empty(features(false));
     let mut windows = 0;
     for sd in scenes {
         let samples: Vec<Sample> = sgan_samples(sd, Some(pick(&sd.scene)));
         windows += samples.len();
-        out.extend(dataset(sd, &samples, &features(false)));
+        out.extend(dataset(sd, &samples, &features(false), baseline));
     }
     (out, windows)
 }
@@ -332,8 +332,8 @@ pub fn eval_main(args: &EvalArgs) -> Result<()> {
             let scenes: Vec<SceneData> =
                 train_files.iter().map(|f| load_scene(data, f, scale)).collect::<Result<_>>()?;
             // Social-GAN's *_val files are the end of each training scene; we cut at 80% of its time.
-            let (train, nt) = datasets(&scenes, |s| time_split(s, 0.8).0);
-            let (val, nv) = datasets(&scenes, |s| time_split(s, 0.8).1);
+            let (train, nt) = datasets(&scenes, Baseline::Annotations, |s| time_split(s, 0.8).0);
+            let (val, nv) = datasets(&scenes, Baseline::Annotations, |s| time_split(s, 0.8).1);
             eprintln!(
                 "{split}: training on {} ({nt} windows, {} with a full recording), validating on their last 20% ({nv})",
                 train_files.join(", "),
@@ -442,8 +442,9 @@ pub fn train_main(args: &TrainEthArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let scenes: Vec<SceneData> =
         FILES.iter().map(|file| load_scene(args.data.as_deref(), file, args.train.scale)).collect::<Result<_>>()?;
-    let (train, nt) = datasets(&scenes, |s| time_split(s, f).0);
-    let (val, nv) = datasets(&scenes, |s| {
+    // The planner observes poses, not annotations: train against the baseline it will add.
+    let (train, nt) = datasets(&scenes, Baseline::Observations, |s| time_split(s, f).0);
+    let (val, nv) = datasets(&scenes, Baseline::Observations, |s| {
         let (lo, _) = time_split(s, f).1;
         (lo, time_split(s, f + 0.1).0.1)
     });

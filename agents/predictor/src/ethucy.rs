@@ -230,28 +230,59 @@ fn neighbours(sd: &SceneData, skip: usize) -> Vec<Neighbour<'_>> {
         .collect()
 }
 
-/// Eq. 11 targets fitted to the annotations: block `k`'s action is the arc from where the
-/// previous blocks' rollout ends to annotation `k` (pixels), so rolling the targets out
-/// retraces the annotated future instead of the importer's reconstruction of it.
-pub fn fitted_targets(sd: &SceneData, s: &Sample, start: State, f: &FeatureConfig) -> Vec<f32> {
+/// The actions that retrace `points` (metres, one per block, after the last observed
+/// annotation) from `start`: block `k`'s action is the arc from where the previous blocks'
+/// rollout ends to point `k`, placed relative to `start` as it lies relative to the last
+/// observed annotation.
+fn arcs_through(sd: &SceneData, s: &Sample, start: State, f: &FeatureConfig, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let last = s.points[OBS - 1];
     let mut state = start;
+    points
+        .iter()
+        .take(f.horizon)
+        .map(|q| {
+            let to = (start.x + (q.0 - last.0) * sd.scale, start.y + (q.1 - last.1) * sd.scale);
+            let (v, w) = arc_action(state, to, f.horizon_stride);
+            for _ in 0..f.horizon_stride {
+                state = sds_planning::mpc::unicycle_tick(state, v, w);
+            }
+            (v, w)
+        })
+        .collect()
+}
+
+/// Eq. 11 targets fitted to the annotations: rolled out from the recorded pose they retrace
+/// the annotated future instead of the importer's reconstruction of it.
+pub fn fitted_targets(sd: &SceneData, s: &Sample, start: State, f: &FeatureConfig) -> Vec<f32> {
+    let actions = arcs_through(sd, s, start, f, &s.points[OBS..]);
     let mut out = vec![0.0f32; f.outputs()];
-    for k in 0..f.horizon.min(PRED) {
-        let q = s.points[OBS + k];
-        let to = (start.x + (q.0 - last.0) * sd.scale, start.y + (q.1 - last.1) * sd.scale);
-        let (v, w) = arc_action(state, to, f.horizon_stride);
-        for _ in 0..f.horizon_stride {
-            state = sds_planning::mpc::unicycle_tick(state, v, w);
-        }
+    for (k, (v, w)) in actions.into_iter().enumerate() {
         out[k] = v as f32;
         out[f.horizon + k] = w as f32;
     }
     out
 }
 
+/// The residual models' baseline in the benchmark: the arcs that retrace constant velocity
+/// computed from the *annotations* (the last observed step repeated), so that a residual of
+/// zero scores as constant velocity does. The planner, which observes poses rather than
+/// annotations, computes the same baseline from them ([`crate::features::baseline_actions`]).
+pub fn cv_baselines(sd: &SceneData, s: &Sample, start: State, f: &FeatureConfig) -> Vec<(f64, f64)> {
+    arcs_through(sd, s, start, f, &cv_prediction(s))
+}
+
+/// Which constant velocity a residual model's targets are taken against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Baseline {
+    /// From the annotations ([`cv_baselines`]): the benchmark, scored against annotations.
+    Annotations,
+    /// From the recorded poses ([`crate::features::baseline_actions`]): what the planner
+    /// observes, so a model trained this way gets at deployment the baseline it learnt against.
+    Observations,
+}
+
 /// Training samples of `samples` (those with a recording reaching the 12th future annotation).
-pub fn dataset(sd: &SceneData, samples: &[Sample], f: &FeatureConfig) -> Dataset {
+pub fn dataset(sd: &SceneData, samples: &[Sample], f: &FeatureConfig, baseline: Baseline) -> Dataset {
     let base = f.base();
     let mut out = Dataset::empty(base);
     out.rooms.push(sd.name.clone());
@@ -265,7 +296,12 @@ pub fn dataset(sd: &SceneData, samples: &[Sample], f: &FeatureConfig) -> Dataset
         let k = track.partition_point(|p| p.tick <= t) - 1;
         let mut y = fitted_targets(sd, s, State { x: track[k].x, y: track[k].y, theta: track[k].theta }, &base);
         if base.residual {
-            for (j, b) in baseline_actions(&base, t, track).into_iter().enumerate() {
+            let start = State { x: track[k].x, y: track[k].y, theta: track[k].theta };
+            let b = match baseline {
+                Baseline::Annotations => cv_baselines(sd, s, start, &base),
+                Baseline::Observations => baseline_actions(&base, t, track),
+            };
+            for (j, b) in b.into_iter().enumerate() {
                 y[j] -= b.0 as f32;
                 y[base.horizon + j] -= b.1 as f32;
             }
@@ -294,7 +330,9 @@ pub fn model_predictions(model: &PredictorModel, sd: &SceneData, samples: &[Samp
         let goal = f.goal_onehot.then(|| SocialGoal::ALL[s.goal_class]);
         if window(&f, t, &sd.tracks[r], &neighbours(sd, r), goal, &mut windows) {
             served.push(i);
-            baselines.push(baseline_actions(&f, t, &sd.tracks[r]));
+            let track = &sd.tracks[r];
+            let p = track[track.partition_point(|q| q.tick <= t) - 1];
+            baselines.push(cv_baselines(sd, s, State { x: p.x, y: p.y, theta: p.theta }, &f));
         }
     }
     let mut out: Vec<Vec<(f64, f64)>> = samples.iter().map(cv_prediction).collect();

@@ -62,3 +62,25 @@ fn fitted_targets_retrace_the_annotations() {
     // What is left: the ±2 clamps and people standing still (under 1 px per 0.4 s).
     assert!(ade < 0.04 && fde < 0.06, "ADE {ade} FDE {fde}");
 }
+
+/// A residual model whose corrections are all zero scores as constant velocity does: the
+/// baseline is constant velocity, retraced through eq. 6 from the recorded pose.
+#[test]
+fn a_zero_residual_is_constant_velocity() {
+    use sds_predictor::ethucy::{features, model_predictions};
+    use sds_predictor::{GoalScope, PredictorModel};
+    let mut m = PredictorModel::new(features(false), GoalScope::Any, 1);
+    m.norm.out_mean.iter_mut().for_each(|x| *x = 0.0);
+    m.norm.out_std.iter_mut().for_each(|x| *x = 0.0);
+    for file in ["biwi_hotel.txt", "crowds_zara01.txt"] {
+        let sd = scene(file);
+        let samples = sgan_samples(&sd, None);
+        let cv: Vec<_> = samples.iter().map(cv_prediction).collect();
+        let (cv_ade, cv_fde) = ade_fde(&samples, &cv);
+        let (ade, fde) = ade_fde(&samples, &model_predictions(&m, &sd, &samples));
+        assert!(
+            (ade - cv_ade).abs() < 0.005 && (fde - cv_fde).abs() < 0.01,
+            "{file}: {ade} {fde} vs {cv_ade} {cv_fde}"
+        );
+    }
+}
