@@ -287,9 +287,13 @@ impl ImportConfig {
         let (w, h) = ((hi.x - lo.x).max(1e-9), (hi.y - lo.y).max(1e-9));
         let room = |world: f64| (world - 2.0 * margin).max(1.0);
         let scale = max_scale.min(room(map.width) / w).min(room(map.height) / h);
-        let centre = Vec2::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0);
-        let offset = Vec2::new(map.width / 2.0 - scale * centre.x, map.height / 2.0 - scale * centre.y);
-        (scale, offset)
+        (scale, Self::centred(scene, map, scale))
+    }
+
+    /// The offset that puts the centre of the scene's annotations at the centre of the world at `scale` px/m.
+    pub fn centred(scene: &Scene, map: &Map, scale: f64) -> Vec2 {
+        let (lo, hi) = scene.bounds();
+        Vec2::new(map.width / 2.0 - scale * (lo.x + hi.x) / 2.0, map.height / 2.0 - scale * (lo.y + hi.y) / 2.0)
     }
 }
 

@@ -96,13 +96,7 @@ pub fn import_main(args: &ImportArgs, store: &Store) -> Result<()> {
     let margin = args.radius + 5.0;
     let (fit_scale, _) = ImportConfig::fit(&scene, &map, 40.0, margin);
     let scale = args.scale.unwrap_or(fit_scale);
-    let offset = match args.offset {
-        Some(o) => o,
-        None => {
-            let (lo, hi) = scene.bounds();
-            Vec2::new(map.width / 2.0 - scale * (lo.x + hi.x) / 2.0, map.height / 2.0 - scale * (lo.y + hi.y) / 2.0)
-        }
-    };
+    let offset = args.offset.unwrap_or_else(|| ImportConfig::centred(&scene, &map, scale));
     if !(args.from >= 0.0 && args.duration.is_none_or(|d| d > 0.0)) {
         bail!("--from must be at least 0 and --duration positive");
     }
