@@ -4,6 +4,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
+use sds_core::dynamics::Kinematics;
 use sds_core::episode::Episode;
 use sds_core::goal::GoalKind;
 use sds_core::recording::Recording;
@@ -31,13 +32,17 @@ pub fn free_spawn(scenario: &Scenario, spawn: &Spawn) -> Spawn {
 }
 
 /// The scenario as one player sees it: the human's entry becomes `kind` (for seeding rooms).
-fn single_player(scenario: &Scenario, kind: &str) -> Scenario {
+pub fn single_player(scenario: &Scenario, kind: &str) -> Scenario {
     let spec = scenario.agents.iter().find(|a| a.human).or(scenario.agents.first()).cloned().map(|a| {
         // Players come one after another, so a fixed start would sit on the previous player's
         // ghost: each draws a free spot in the room of that start instead.
         let spawn = free_spawn(scenario, &a.spawn);
+        // Seeded players are pedestrians: a grid-moving start (the dqn agent's 10 px a tick) is
+        // that agent's formulation, not the crowd's, so a player of another kind walks.
+        let kinematics = if a.kind == kind { a.kinematics } else { Kinematics::Unicycle };
         AgentSpec {
             kind: kind.into(),
+            kinematics,
             human: false,
             goal: GoalSpec::Random,
             name: format!("{kind}-player"),

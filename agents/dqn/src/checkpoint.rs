@@ -90,6 +90,7 @@ impl Checkpoint {
             ("height", m.features.height.to_string()),
             ("pm_scale", m.features.pm_scale.to_string()),
             ("neighbour_range", m.features.neighbour_range.to_string()),
+            ("position_cells", m.features.position_cells.to_string()),
             ("grid_step", m.grid_step.to_string()),
             ("scenario", m.scenario.clone()),
             ("episode", m.episode.to_string()),
@@ -132,6 +133,8 @@ impl Checkpoint {
             height: num(m, "height")?,
             pm_scale: num(m, "pm_scale")?,
             neighbour_range: num(m, "neighbour_range")?,
+            // Checkpoints from before the one-hot option scaled the position.
+            position_cells: if m.contains_key("position_cells") { num(m, "position_cells")? } else { 0 },
         };
         let mlp = Mlp::from_tensors(&st.tensors, Activation::Relu, Activation::Identity)?;
         if mlp.inputs() != features.inputs() || mlp.outputs() != ACTIONS.len() {
@@ -153,6 +156,7 @@ impl Checkpoint {
             "height",
             "pm_scale",
             "neighbour_range",
+            "position_cells",
             "grid_step",
             "scenario",
             "episode",

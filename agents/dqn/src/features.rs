@@ -1,5 +1,6 @@
-//! State features: the paper's own state `(p_x, p_y, p_m)` (eq. 18-19), optionally with the
-//! relative positions of the nearest others (the observation-rich variant).
+//! State features: the paper's own state `(p_x, p_y, p_m)` (eq. 18-19), its position scaled and
+//! optionally also one-hot per column and row, optionally with the relative positions of the nearest
+//! others (the observation-rich variant).
 
 /// Version of the feature layout, stored in checkpoints; bump it when [`features`] changes.
 pub const FEATURE_VERSION: u32 = 1;
@@ -29,15 +30,21 @@ pub struct FeatureSpec {
     pub pm_scale: f64,
     /// Relative positions are divided by this (px) and clamped to `[-1, 1]`.
     pub neighbour_range: f64,
+    /// 0: the position as `(p_x / width, p_y / height)`, 2 inputs. `n > 0`: those two and the
+    /// same position one-hot over `n` columns and, separately, `n` rows (2 + 2n inputs): the
+    /// scaled pair carries the smooth pull of the distance term across the map, the one-hots let
+    /// a small network tell apart the cells on either side of a wall, which the pair blurs.
+    pub position_cells: usize,
 }
 
 impl FeatureSpec {
     /// Number of inputs of the network.
     #[must_use]
     pub fn inputs(&self) -> usize {
+        let own = 3 + 2 * self.position_cells;
         match self.kind {
-            FeatureKind::Own => 3,
-            FeatureKind::Rich { k } => 3 + 3 * k,
+            FeatureKind::Own => own,
+            FeatureKind::Rich { k } => own + 3 * k,
         }
     }
 }
@@ -45,11 +52,25 @@ impl FeatureSpec {
 /// The feature vector for an agent at `me` after `moves` moves, given the others present
 /// (`(id, position)`; only used by [`FeatureKind::Rich`], nearest first, ties by id).
 #[must_use]
-#[expect(clippy::cast_possible_truncation, clippy::cast_precision_loss, reason = "features are f32")]
+#[expect(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    clippy::cast_sign_loss,
+    reason = "features are f32; bins are clamped to [0, n)"
+)]
 pub fn features(spec: &FeatureSpec, me: [f64; 2], moves: u64, others: &[(u32, [f64; 2])]) -> Vec<f32> {
     let mut f = Vec::with_capacity(spec.inputs());
+    let n = spec.position_cells;
     f.push((me[0] / spec.width) as f32);
     f.push((me[1] / spec.height) as f32);
+    if n > 0 {
+        for (p, extent) in [(me[0], spec.width), (me[1], spec.height)] {
+            // Cells are centred on multiples of extent / n, so grid positions (multiples of the
+            // step) sit mid-cell and rounding noise never flips a bin.
+            let bin = ((p * n as f64 / extent + 0.5).floor().max(0.0) as usize).min(n - 1);
+            f.extend((0..n).map(|i| if i == bin { 1.0 } else { 0.0 }));
+        }
+    }
     f.push((moves as f64 / spec.pm_scale).min(1.0) as f32);
     if let FeatureKind::Rich { k } = spec.kind {
         let mut near: Vec<(f64, u32, [f64; 2])> =

@@ -22,6 +22,6 @@ pub use agent::{DqnAgent, grid_move};
 pub use checkpoint::{CHECKPOINT_FORMAT, CHECKPOINT_VERSION, Checkpoint, CheckpointMeta, DqnError};
 pub use features::{FEATURE_VERSION, FeatureKind, FeatureSpec, features};
 pub use qnet::{ACTIONS, Action4, PAPER_HIDDEN, QNet, argmax};
-pub use reward::{RewardCase, RewardConfig, reward};
+pub use reward::{RewardCase, RewardConfig, move_reward, reward};
 
 sds_sdk::export_agent!(DqnAgent);

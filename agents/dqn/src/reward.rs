@@ -49,13 +49,26 @@ pub struct RewardConfig {
     pub distance_scale: f32,
     /// Every reward is multiplied by this (reward scaling; 1 in the paper).
     pub scale: f32,
+    /// Added on a move that starts a contact with another agent or a ghost (not in eq. 22: 0 in
+    /// the paper). A contact costs eq. 22's obstacle penalty per move in contact, which is less
+    /// than a revisit; this makes touching someone cost more than any detour.
+    pub contact_onset: f32,
 }
 
 impl RewardConfig {
     /// Eq. 22 with `M = goal` and the world width `width`.
     #[must_use]
     pub fn paper(goal: f32, width: f32) -> Self {
-        Self { goal, obstacle: -0.25, visited: -0.4, step: -0.04, distance: 0.1, distance_scale: width, scale: 1.0 }
+        Self {
+            goal,
+            obstacle: -0.25,
+            visited: -0.4,
+            step: -0.04,
+            distance: 0.1,
+            distance_scale: width,
+            scale: 1.0,
+            contact_onset: 0.0,
+        }
     }
 }
 
@@ -71,4 +84,12 @@ pub fn reward(cfg: &RewardConfig, case: RewardCase, distance: f64) -> f32 {
         RewardCase::Step => cfg.step - cfg.distance * d,
     };
     r * cfg.scale
+}
+
+/// The reward for a move: [`reward`] plus [`RewardConfig::contact_onset`] (scaled) if the move
+/// started a contact with another agent or a ghost.
+#[must_use]
+pub fn move_reward(cfg: &RewardConfig, case: RewardCase, distance: f64, contact_onset: bool) -> f32 {
+    let onset = if contact_onset { cfg.contact_onset * cfg.scale } else { 0.0 };
+    reward(cfg, case, distance) + onset
 }

@@ -15,7 +15,7 @@ use sds_nn::{Adam, Grads, Rng, masked_huber, masked_mse};
 use crate::checkpoint::{Checkpoint, CheckpointMeta};
 use crate::features::{FeatureKind, FeatureSpec, features};
 use crate::qnet::{PAPER_HIDDEN, QNet, argmax};
-use crate::reward::{RewardCase, RewardConfig, reward};
+use crate::reward::{RewardCase, RewardConfig, move_reward};
 
 /// The regression loss on the taken action's Q value.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +44,10 @@ pub struct DqnConfig {
     pub gamma: f32,
     /// Adam learning rate (0.001).
     pub lr: f32,
+    /// The learning rate is multiplied by this after every episode (1 = constant, the paper).
+    pub lr_decay: f32,
+    /// The learning rate never falls below this.
+    pub lr_min: f32,
     /// ε at the start.
     pub epsilon_start: f32,
     /// ε never falls below this.
@@ -70,9 +74,14 @@ pub struct DqnConfig {
     pub clip_norm: Option<f32>,
     /// Neighbour positions are scaled by this many px (rich features).
     pub neighbour_range: f64,
+    /// 0: the position as two scaled coordinates (the paper); `n`: one-hot over `n` columns and
+    /// `n` rows ([`FeatureSpec::position_cells`]).
+    pub position_cells: usize,
     /// End a training episode (as terminal) on a contact onset with another agent or a ghost
     /// after the first move (a ghost passing the spawn point at tick 0 is the room's doing).
     pub end_on_contact: bool,
+    /// With several rooms ([`Trainer::with_rooms`]), episodes spent in one room before the next.
+    pub room_block: u64,
 }
 
 impl DqnConfig {
@@ -92,6 +101,8 @@ impl DqnConfig {
             max_steps: budget,
             gamma: 0.9,
             lr: 1e-3,
+            lr_decay: 1.0,
+            lr_min: 0.0,
             epsilon_start: 1.0,
             epsilon_min: 0.01,
             epsilon_decay: 0.999,
@@ -105,14 +116,18 @@ impl DqnConfig {
             reward: RewardConfig::paper(m, w),
             clip_norm: None,
             neighbour_range: 100.0,
+            position_cells: 0,
             end_on_contact: false,
+            room_block: 1,
         }
     }
 
     /// The converging version: 10 px moves, 400-move episodes, `M = 10`, target network synced
     /// every 500 moves, Double DQN, Huber loss, 3-step returns, batch 32, an update every 2 moves,
-    /// γ = 0.99, ε decay 0.9998 per move, and hidden layers of 128, 128, 128 (25 times cheaper per update than Table A.1's widths,
-    /// which `hidden` can restore).
+    /// γ = 0.99, ε decay 0.99993 per move, the learning rate × 0.997 per episode down to 10⁻⁴,
+    /// −3 on a contact onset, the position one-hot over 60 columns and 60 rows, and hidden layers
+    /// of 128, 128, 128 (25 times cheaper per update than Table A.1's widths, which `hidden` can
+    /// restore). docs/RESULTS.md measures what each of these does.
     #[must_use]
     pub fn improved(width: f64) -> Self {
         let mut c = Self::faithful(400, width);
@@ -128,7 +143,11 @@ impl DqnConfig {
         c.clip_norm = Some(10.0);
         c.hidden = vec![128, 128, 128];
         c.gamma = 0.99;
-        c.epsilon_decay = 0.9998;
+        c.epsilon_decay = 0.999_93;
+        c.lr_decay = 0.997;
+        c.lr_min = 1e-4;
+        c.reward.contact_onset = -3.0;
+        c.position_cells = 60;
         c
     }
 
@@ -153,6 +172,10 @@ impl DqnConfig {
             ("hidden".into(), hidden),
             ("gamma".into(), self.gamma.to_string()),
             ("lr".into(), self.lr.to_string()),
+            ("lr_decay".into(), self.lr_decay.to_string()),
+            ("lr_min".into(), self.lr_min.to_string()),
+            ("contact_onset".into(), self.reward.contact_onset.to_string()),
+            ("room_block".into(), self.room_block.to_string()),
             ("epsilon_decay".into(), self.epsilon_decay.to_string()),
             ("batch".into(), self.batch.to_string()),
             ("train_every".into(), self.train_every.to_string()),
@@ -212,6 +235,8 @@ pub struct Rollout {
     pub success: bool,
     /// Contact onsets with other agents and ghosts.
     pub contacts: u32,
+    /// Moves a wall or the world bounds started blocking.
+    pub wall_contacts: u32,
     /// Moves made.
     pub steps: u64,
     /// Distance to the goal at the end, px.
@@ -274,7 +299,8 @@ impl Replay {
 #[derive(Debug, Clone)]
 pub struct Trainer {
     scenario: Scenario,
-    ghosts: Vec<Arc<Recording>>,
+    /// One ghost set per room; episodes go through them in blocks of `cfg.room_block`.
+    rooms: Vec<Vec<Arc<Recording>>>,
     cfg: DqnConfig,
     seed: u64,
     spec: FeatureSpec,
@@ -315,8 +341,23 @@ impl Trainer {
         cfg: DqnConfig,
         seed: u64,
     ) -> Result<Self, TrainError> {
+        Self::with_rooms(scenario, vec![ghosts], cfg, seed)
+    }
+
+    /// A trainer that changes rooms: episode `e` plays among `rooms[(e / room_block) % len]`, so
+    /// a policy cannot memorise one replay (the observation-rich variant). No rooms means no
+    /// ghosts.
+    pub fn with_rooms(
+        scenario: &Scenario,
+        rooms: Vec<Vec<Arc<Recording>>>,
+        cfg: DqnConfig,
+        seed: u64,
+    ) -> Result<Self, TrainError> {
         let (scenario, goal) = grid_scenario(scenario, cfg.grid_step)?;
-        Episode::new(&scenario, &ghosts, seed)?;
+        let rooms = if rooms.is_empty() { vec![Vec::new()] } else { rooms };
+        for ghosts in &rooms {
+            Episode::new(&scenario, ghosts, seed)?;
+        }
         #[expect(clippy::cast_precision_loss, reason = "budgets are small")]
         let pm_scale = cfg.max_steps.min(scenario.time_limit).max(1) as f64;
         let spec = FeatureSpec {
@@ -325,6 +366,7 @@ impl Trainer {
             height: scenario.map.height,
             pm_scale,
             neighbour_range: cfg.neighbour_range,
+            position_cells: cfg.position_cells,
         };
         let mut rng = Rng::new(seed);
         let online = QNet::new(spec.inputs(), &cfg.hidden, &mut rng);
@@ -336,7 +378,7 @@ impl Trainer {
             replay: Replay::new(spec.inputs(), cfg.replay),
             epsilon: cfg.epsilon_start,
             scenario,
-            ghosts,
+            rooms,
             seed,
             spec,
             goal,
@@ -366,6 +408,18 @@ impl Trainer {
     #[must_use]
     pub fn spec(&self) -> &FeatureSpec {
         &self.spec
+    }
+
+    /// The learning rate the next episode trains with.
+    #[must_use]
+    pub fn learning_rate(&self) -> f32 {
+        self.lr_at(self.episodes)
+    }
+
+    /// The number of training rooms.
+    #[must_use]
+    pub fn rooms(&self) -> usize {
+        self.rooms.len()
     }
 
     /// Episodes trained so far.
@@ -402,9 +456,27 @@ impl Trainer {
         self.cfg.max_steps.min(self.scenario.time_limit)
     }
 
+    /// The room of the next training episode.
+    fn room(&self) -> &[Arc<Recording>] {
+        let n = self.rooms.len() as u64;
+        #[expect(clippy::cast_possible_truncation, reason = "the index is below the number of rooms")]
+        let i = ((self.episodes / self.cfg.room_block.max(1)) % n) as usize;
+        &self.rooms[i]
+    }
+
+    /// The learning rate of episode `e`.
+    #[expect(clippy::cast_possible_truncation, reason = "episode counts are small")]
+    fn lr_at(&self, e: u64) -> f32 {
+        if self.cfg.lr_decay >= 1.0 {
+            return self.cfg.lr;
+        }
+        (self.cfg.lr * self.cfg.lr_decay.powi(e.min(i32::MAX as u64) as i32)).max(self.cfg.lr_min)
+    }
+
     /// Plays one ε-greedy episode, learning as it goes.
     pub fn train_episode(&mut self) -> Result<EpisodeStats, TrainError> {
-        let mut ep = Episode::new(&self.scenario, &self.ghosts, self.seed)?;
+        self.adam.lr = self.lr_at(self.episodes);
+        let mut ep = Episode::new(&self.scenario, self.room(), self.seed)?;
         let mut moves = 0u64;
         let mut visited = BTreeSet::new();
         visited.insert(cell(&ep, self.cfg.grid_step));
@@ -416,7 +488,7 @@ impl Trainer {
             let a = if self.rng.next_f32() < self.epsilon { self.rng.below(4) } else { self.online.greedy(&s) };
             let out = move_once(&mut ep, a, self.cfg.grid_step, &mut visited, self.goal);
             moves += 1;
-            let r = reward(&self.cfg.reward, out.case, out.distance);
+            let r = move_reward(&self.cfg.reward, out.case, out.distance, out.contact);
             ret += f64::from(r);
             let s2 = observe(&ep, &self.spec, moves);
             success = out.case == RewardCase::Goal;
@@ -513,11 +585,12 @@ impl Trainer {
         loss
     }
 
-    /// A greedy rollout of the current network among `ghosts` (the training ghosts if `None`).
+    /// A greedy rollout of the current network among `ghosts` (the first training room's if
+    /// `None`).
     pub fn evaluate(&self, ghosts: Option<&[Arc<Recording>]>) -> Result<Rollout, TrainError> {
         greedy_rollout(
             &self.scenario,
-            ghosts.unwrap_or(&self.ghosts),
+            ghosts.unwrap_or(&self.rooms[0]),
             &self.online,
             &self.spec,
             self.cfg.grid_step,
@@ -606,5 +679,11 @@ pub fn greedy_rollout(
             break;
         }
     }
-    Ok(Rollout { success, contacts: contacts(&ep), steps: moves, final_distance: position(&ep).distance(goal) })
+    Ok(Rollout {
+        success,
+        contacts: contacts(&ep),
+        wall_contacts: ep.world.live[0].stats.wall_contacts,
+        steps: moves,
+        final_distance: position(&ep).distance(goal),
+    })
 }

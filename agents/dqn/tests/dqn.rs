@@ -4,7 +4,7 @@
 
 use sds_dqn::{
     Checkpoint, CheckpointMeta, DqnAgent, FeatureKind, FeatureSpec, PAPER_HIDDEN, QNet, RewardCase, RewardConfig,
-    argmax, features, reward,
+    argmax, features, move_reward, reward,
 };
 use sds_nn::Rng;
 use sds_sdk::{Agent, Config, Goal, GoalKind, GoalRules, Kinematics, StaticMap};
@@ -35,6 +35,23 @@ fn reward_cases_are_classified_in_order() {
     assert!((reward(&scaled, RewardCase::Goal, 0.0) - 5.0).abs() < 1e-6);
 }
 
+fn check_move_reward(contact_onset: f32, case: RewardCase, onset: bool, want: f32) {
+    let cfg = RewardConfig { contact_onset, scale: 0.5, ..RewardConfig::paper(10.0, 600.0) };
+    let got = move_reward(&cfg, case, 300.0, onset);
+    assert!((got - want).abs() < 1e-6, "{case:?} onset {onset}: {got} != {want}");
+}
+
+#[test]
+fn a_contact_onset_adds_its_scaled_penalty_and_nothing_else_does() {
+    // The paper's reward has no onset term: eq. 22 alone, whether or not a contact began.
+    check_move_reward(0.0, RewardCase::Obstacle, true, -0.125);
+    check_move_reward(-2.0, RewardCase::Obstacle, true, -1.125);
+    check_move_reward(-2.0, RewardCase::Obstacle, false, -0.125);
+    check_move_reward(-2.0, RewardCase::Goal, true, 4.0);
+    check_move_reward(-2.0, RewardCase::Step, false, -0.045);
+    assert_eq!(RewardConfig::paper(10.0, 600.0).contact_onset, 0.0);
+}
+
 #[test]
 fn the_network_has_table_a1_shape() {
     let net = QNet::new(3, &PAPER_HIDDEN, &mut Rng::new(1));
@@ -45,7 +62,26 @@ fn the_network_has_table_a1_shape() {
 }
 
 fn spec(kind: FeatureKind) -> FeatureSpec {
-    FeatureSpec { kind, width: 600.0, height: 600.0, pm_scale: 400.0, neighbour_range: 100.0 }
+    FeatureSpec { kind, width: 600.0, height: 600.0, pm_scale: 400.0, neighbour_range: 100.0, position_cells: 0 }
+}
+
+fn one_hot(n: usize, i: usize) -> Vec<f32> {
+    (0..n).map(|j| if j == i { 1.0 } else { 0.0 }).collect()
+}
+
+#[test]
+fn a_one_hot_position_marks_one_column_and_one_row() {
+    let s = FeatureSpec { position_cells: 60, ..spec(FeatureKind::Own) };
+    assert_eq!(s.inputs(), 123);
+    let want = |xy: [f32; 2], col, row, pm| [xy.to_vec(), one_hot(60, col), one_hot(60, row), vec![pm]].concat();
+    assert_eq!(features(&s, [300.0, 150.0], 100, &[]), want([0.5, 0.25], 30, 15, 0.25));
+    // Rounding noise around a grid position stays in its cell; the edges clamp.
+    assert_eq!(features(&s, [299.999_9, 154.9], 0, &[])[2..], want([0.0; 2], 30, 15, 0.0)[2..]);
+    assert_eq!(features(&s, [0.0, 600.0], 0, &[]), want([0.0, 1.0], 0, 59, 0.0));
+    assert_eq!(features(&s, [-6.0, 660.0], 0, &[]), want([-0.01, 1.1], 0, 59, 0.0));
+    let rich = FeatureSpec { position_cells: 60, ..spec(FeatureKind::Rich { k: 2 }) };
+    let f = features(&rich, [400.0, 100.0], 0, &[(1, [450.0, 100.0])]);
+    assert_eq!((f.len(), &f[123..]), (rich.inputs(), &[0.5, 0.0, 1.0, 0.0, 0.0, 0.0][..]));
 }
 
 #[test]
@@ -85,6 +121,21 @@ fn checkpoints_round_trip() {
         let ck = checkpoint(kind);
         assert_eq!(Checkpoint::from_bytes(&ck.to_bytes()).unwrap(), ck);
     }
+    let mut ck = checkpoint(FeatureKind::Own);
+    ck.meta.features.position_cells = 6;
+    ck.net = QNet::new(ck.meta.features.inputs(), &[8], &mut Rng::new(3));
+    assert_eq!(Checkpoint::from_bytes(&ck.to_bytes()).unwrap(), ck);
+}
+
+#[test]
+fn a_checkpoint_without_position_cells_scales_the_position() {
+    // Checkpoints written before the one-hot option carry no `position_cells` key.
+    let ck = checkpoint(FeatureKind::Own);
+    let mut st = sds_nn::load_safetensors(&ck.to_bytes()).unwrap();
+    assert!(st.metadata.remove("position_cells").is_some());
+    let old = Checkpoint::from_bytes(&sds_nn::save_safetensors(&st.tensors, &st.metadata)).unwrap();
+    assert_eq!(old.meta.features.position_cells, 0);
+    assert_eq!(old, ck);
 }
 
 fn config(weights: Option<Vec<u8>>, step: f64) -> Config {

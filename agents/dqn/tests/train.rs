@@ -2,6 +2,12 @@
 #![cfg(feature = "train")]
 #![expect(clippy::unwrap_used, reason = "tests")]
 
+use std::sync::Arc;
+
+use sds_core::agent::ActOutput;
+use sds_core::dynamics::{Action, GridMove};
+use sds_core::episode::Episode;
+use sds_core::recording::Recording;
 use sds_core::scenario::{Scenario, parse_scenario};
 use sds_dqn::train::{DqnConfig, Trainer};
 use sds_nn::Params;
@@ -27,13 +33,34 @@ fn tiny(variant: fn(f64) -> DqnConfig) -> DqnConfig {
 }
 
 fn train(cfg: DqnConfig, seed: u64) -> (Vec<u32>, Vec<u8>) {
-    let mut t = Trainer::new(&scenario(), Vec::new(), cfg, seed).unwrap();
+    train_in(vec![Vec::new()], cfg, seed).0
+}
+
+/// Trains 3 episodes among `rooms`; returns the weights' bits, the checkpoint and the contact
+/// onsets seen.
+fn train_in(rooms: Vec<Vec<Arc<Recording>>>, cfg: DqnConfig, seed: u64) -> ((Vec<u32>, Vec<u8>), u32) {
+    let mut t = Trainer::with_rooms(&scenario(), rooms, cfg, seed).unwrap();
+    let mut contacts = 0;
     for _ in 0..3 {
         let s = t.train_episode().unwrap();
         assert!(s.steps > 0 && s.steps <= 40 && s.ret.is_finite());
+        contacts += s.contacts;
     }
     let bits = t.net().mlp.params().iter().flat_map(|p| p.iter().map(|v| v.to_bits())).collect();
-    (bits, t.checkpoint())
+    ((bits, t.checkpoint()), contacts)
+}
+
+/// A ghost that starts on the dqn agent's spawn and moves `dir` 5 px per tick, so early moves
+/// touch it.
+fn ghost(dir: GridMove) -> Arc<Recording> {
+    let mut s = scenario();
+    s.agents[0].kinematics = sds_core::dynamics::Kinematics::Grid { step: 5.0 };
+    s.agents[0].name = "ghost".into();
+    let mut ep = Episode::new(&s, &[], 0).unwrap();
+    for _ in 0..60 {
+        ep.step_with(&[Some(Ok(ActOutput::action(Action::Grid(dir))))]);
+    }
+    Arc::new(ep.result().recordings.remove(0))
 }
 
 #[test]
@@ -66,4 +93,86 @@ fn a_checkpoint_plays_the_same_moves_as_the_trainer() {
     let a = t.evaluate(None).unwrap();
     let b = sds_dqn::train::greedy_rollout(t.scenario(), &[], &ck.net, &ck.meta.features, 10.0, 40, 7).unwrap();
     assert_eq!(a, b);
+}
+
+#[test]
+fn the_learning_rate_decays_per_episode_to_its_floor() {
+    let mut cfg = tiny(DqnConfig::improved);
+    (cfg.lr_decay, cfg.lr_min) = (0.5, 1e-4);
+    let mut t = Trainer::new(&scenario(), Vec::new(), cfg, 1).unwrap();
+    let mut rates = vec![t.learning_rate()];
+    for _ in 0..5 {
+        t.train_episode().unwrap();
+        rates.push(t.learning_rate());
+    }
+    assert_eq!(rates, vec![1e-3, 5e-4, 2.5e-4, 1.25e-4, 1e-4, 1e-4]);
+    // The faithful preset keeps Table A.1's constant rate, and a decayed run learns different
+    // weights.
+    assert_eq!(DqnConfig::faithful(15_000, 600.0).lr_decay, 1.0);
+    assert_ne!(train(cfg_with(|c| c.lr_decay = 1.0), 5).0, train(cfg_with(|c| c.lr_decay = 0.5), 5).0);
+}
+
+fn cfg_with(f: impl Fn(&mut DqnConfig)) -> DqnConfig {
+    let mut c = tiny(DqnConfig::improved);
+    f(&mut c);
+    c
+}
+
+#[test]
+fn a_contact_penalty_changes_what_is_learned_among_ghosts() {
+    let room = vec![ghost(GridMove::Left)];
+    let (plain, contacts) = train_in(vec![room.clone()], cfg_with(|c| c.reward.contact_onset = 0.0), 3);
+    assert!(contacts > 0, "the ghost on the spawn must be touched");
+    let (penalised, _) = train_in(vec![room.clone()], cfg_with(|c| c.reward.contact_onset = -2.0), 3);
+    assert_ne!(plain.0, penalised.0);
+    assert_eq!(penalised, train_in(vec![room], cfg_with(|c| c.reward.contact_onset = -2.0), 3).0);
+    // Without ghosts there is no onset, so the penalty changes no weight.
+    assert!(
+        train(cfg_with(|c| c.reward.contact_onset = 0.0), 3).0
+            == train(cfg_with(|c| c.reward.contact_onset = -2.0), 3).0
+    );
+}
+
+#[test]
+fn training_over_rooms_takes_them_in_blocks_and_is_deterministic() {
+    let rooms = || vec![Vec::new(), vec![ghost(GridMove::Left)], vec![ghost(GridMove::Down)]];
+    let (a, contacts) = train_in(rooms(), tiny(DqnConfig::rich), 4);
+    assert!(contacts > 0, "episodes 2 and 3 play among a ghost");
+    assert_eq!(train_in(rooms(), tiny(DqnConfig::rich), 4).0, a);
+    // Blocks of 3 episodes keep all three in the ghost-free first room.
+    let (b, none) = train_in(rooms(), cfg_with(|c| c.room_block = 3), 4);
+    assert_eq!(none, 0);
+    assert_eq!(b, train_in(vec![Vec::new()], cfg_with(|c| c.room_block = 3), 4).0);
+    assert_eq!(Trainer::with_rooms(&scenario(), Vec::new(), tiny(DqnConfig::rich), 0).unwrap().rooms(), 1);
+}
+
+#[test]
+fn a_training_episode_without_exploration_or_updates_is_the_greedy_rollout() {
+    // Training and evaluation must see the same world: with ε = 0 and no update, a training
+    // episode is the greedy rollout, move for move.
+    for (room, cells) in [(vec![ghost(GridMove::Left)], 0), (vec![ghost(GridMove::Down)], 60)] {
+        let cfg = cfg_with(|c| {
+            (c.epsilon_start, c.epsilon_min, c.batch, c.max_steps) = (0.0, 0.0, 1_000_000, 200);
+            c.position_cells = cells;
+        });
+        let mut t = Trainer::with_rooms(&scenario(), vec![room], cfg, 9).unwrap();
+        let g = t.evaluate(None).unwrap();
+        let s = t.train_episode().unwrap();
+        assert_eq!(
+            (s.success, s.contacts, s.steps, s.final_distance),
+            (g.success, g.contacts, g.steps, g.final_distance)
+        );
+    }
+}
+
+#[test]
+fn the_improved_preset_is_the_documented_one() {
+    let c = DqnConfig::improved(600.0);
+    assert_eq!((c.grid_step, c.max_steps, c.gamma, c.epsilon_decay), (10.0, 400, 0.99, 0.999_93));
+    assert_eq!((c.lr, c.lr_decay, c.lr_min, c.reward.goal, c.reward.contact_onset), (1e-3, 0.997, 1e-4, 10.0, -3.0));
+    assert_eq!((c.target_sync, c.double, c.loss, c.n_step), (500, true, sds_dqn::train::Loss::Huber(1.0), 3));
+    assert_eq!((c.hidden.as_slice(), c.position_cells, c.batch, c.train_every), (&[128, 128, 128][..], 60, 32, 2));
+    let t = Trainer::new(&scenario(), Vec::new(), c, 0).unwrap();
+    assert_eq!((t.spec().inputs(), t.net().mlp.param_count()), (123, 49_412));
+    assert_eq!(DqnConfig::rich(600.0).features, sds_dqn::FeatureKind::Rich { k: 4 });
 }

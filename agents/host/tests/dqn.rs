@@ -38,8 +38,9 @@ spawn = { at = [500, 60] }
 
 /// Runs the wasm agent (slot 0) beside two greedy walkers and checks every move against native
 /// inference; returns how many moves were compared.
-fn check_agreement(kind: FeatureKind, seed: u64) -> usize {
-    let spec = FeatureSpec { kind, width: 600.0, height: 600.0, pm_scale: 400.0, neighbour_range: 100.0 };
+fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize {
+    let spec =
+        FeatureSpec { kind, width: 600.0, height: 600.0, pm_scale: 400.0, neighbour_range: 100.0, position_cells };
     let net = QNet::new(spec.inputs(), &PAPER_HIDDEN, &mut Rng::new(seed));
     let meta = CheckpointMeta {
         variant: "agreement-test".into(),
@@ -98,6 +99,9 @@ fn check_agreement(kind: FeatureKind, seed: u64) -> usize {
 
 #[test]
 fn wasm_and_native_inference_pick_the_same_moves() {
-    assert!(check_agreement(FeatureKind::Own, 1) >= 60);
-    assert!(check_agreement(FeatureKind::Rich { k: 4 }, 2) >= 60);
+    assert!(check_agreement(FeatureKind::Own, 0, 1) >= 60);
+    assert!(check_agreement(FeatureKind::Rich { k: 4 }, 0, 2) >= 60);
+    // The one-hot position of the shipped preset, alone and with neighbours.
+    assert!(check_agreement(FeatureKind::Own, 60, 3) >= 60);
+    assert!(check_agreement(FeatureKind::Rich { k: 4 }, 60, 4) >= 60);
 }
