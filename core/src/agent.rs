@@ -222,7 +222,8 @@ pub enum Outcome {
 pub trait Controller: Send {
     /// Called once before the first tick.
     fn init(&mut self, config: &AgentConfig) -> Result<AgentInfo, AgentFault>;
-    /// Called once per tick while the agent is running.
+    /// Called once per tick while the agent is running (a grid agent: once per move, when the
+    /// previous move is done).
     fn act(&mut self, observation: &Observation) -> Result<ActOutput, AgentFault>;
     /// Called once when the agent's run ends; errors are ignored.
     fn end_episode(&mut self, _outcome: Outcome) {}

@@ -8,6 +8,10 @@ pub const DT: f64 = 1.0 / 60.0;
 /// Bound on both unicycle action components (eq. 5 and 14).
 pub const ACTION_LIMIT: f64 = 2.0;
 
+/// The speed limit of a grid move in px per tick: the unicycle's full speed, so a grid agent
+/// walks no faster than anyone else (a move of `step` px takes [`grid_move_ticks`] ticks).
+pub const GRID_SPEED: f64 = ACTION_LIMIT;
+
 /// A plain 2D vector in world pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Vec2 {
@@ -159,11 +163,12 @@ impl Action {
 
     /// The action as the (v_p, v_r) pair the predictor features use (eq. 9).
     ///
-    /// A grid move is reported as its speed along the heading it leaves the agent in, with no turn.
+    /// A grid move is reported as its speed along the heading it leaves the agent in, with no turn:
+    /// the speed of its full ticks, since a move of `step` px is walked at [`GRID_SPEED`].
     pub fn as_unicycle(self, kinematics: Kinematics) -> (f64, f64) {
         match (self, kinematics) {
             (Action::Unicycle { v_p, v_r }, _) => (v_p, v_r),
-            (Action::Grid(_), Kinematics::Grid { step }) => (step, 0.0),
+            (Action::Grid(_), Kinematics::Grid { step }) => (step.min(GRID_SPEED), 0.0),
             (Action::Grid(_), Kinematics::Unicycle) => (1.0, 0.0),
         }
     }
@@ -176,7 +181,8 @@ pub enum Kinematics {
     /// The paper's unicycle (eq. 6).
     #[default]
     Unicycle,
-    /// Axis-aligned moves of `step` pixels per tick (eq. 20-21; the paper's step is 1).
+    /// Axis-aligned moves of `step` pixels (eq. 20-21; the paper's step is 1), each walked at
+    /// [`GRID_SPEED`] over [`grid_move_ticks`] ticks with one decision per move.
     Grid {
         /// Pixels per move.
         step: f64,
@@ -253,10 +259,37 @@ pub fn wrap_degrees(theta: f64) -> f64 {
     if wrapped >= 180.0 { wrapped - 360.0 } else { wrapped }
 }
 
-/// The free motion of eq. 6 / eq. 21, before walls are taken into account.
+/// Ticks a grid move of `step` px lasts: `ceil(step / GRID_SPEED)`, at least one.
+pub fn grid_move_ticks(step: f64) -> u32 {
+    let ticks = (step / GRID_SPEED).ceil();
+    // A scenario only allows finite positive steps; a bad one from elsewhere is one tick.
+    if ticks.is_finite() && ticks >= 1.0 { ticks.min(f64::from(u32::MAX)) as u32 } else { 1 }
+}
+
+/// Pixels a grid move of `step` px covers on its tick `k` (from 0): [`GRID_SPEED`] until the
+/// remainder, so the ticks add up to `step` exactly for steps that are multiples of 2.
+pub fn grid_tick_length(step: f64, k: u32) -> f64 {
+    (step - GRID_SPEED * f64::from(k)).clamp(0.0, GRID_SPEED)
+}
+
+/// The free motion of tick `k` (from 0) of an action, before walls are taken into account.
+///
+/// A unicycle action is one tick, so `k` does not matter; a grid move covers
+/// [`grid_tick_length`] px of its direction on tick `k` and faces that direction from its first
+/// tick. Returns the displacement and the new heading.
+pub fn free_motion_tick(pose: Pose, action: Action, kinematics: Kinematics, k: u32) -> (Vec2, f64) {
+    match (action, kinematics) {
+        (Action::Grid(m), Kinematics::Grid { step }) => (m.delta() * grid_tick_length(step, k), m.heading()),
+        _ => free_motion(pose, action, kinematics),
+    }
+}
+
+/// The free motion of a whole action (eq. 6 / eq. 21), before walls are taken into account.
 ///
 /// Returns the displacement and the new heading. Units: v_p in px per tick and v_r in
-/// degrees per tick, so the paper's `dt` is one tick (see docs/DESIGN.md).
+/// degrees per tick, so the paper's `dt` is one tick (see docs/DESIGN.md). A grid move is its
+/// whole `step`; the simulator walks it over several ticks with [`free_motion_tick`], and only
+/// recordings of format version 1 made it in one.
 pub fn free_motion(pose: Pose, action: Action, kinematics: Kinematics) -> (Vec2, f64) {
     match (action, kinematics) {
         (Action::Unicycle { v_p, v_r }, _) => {
@@ -284,6 +317,19 @@ mod tests {
     }
 
     #[test]
+    fn a_grid_move_takes_ceil_step_over_two_ticks() {
+        let ticks: Vec<u32> = [1.0, 2.0, 2.5, 10.0, 11.0].map(grid_move_ticks).to_vec();
+        assert_eq!(ticks, [1, 1, 2, 5, 6]);
+        assert_eq!([0.0, -1.0, f64::NAN, f64::INFINITY].map(grid_move_ticks), [1; 4]);
+        assert_eq!((0..6).map(|k| grid_tick_length(11.0, k)).collect::<Vec<_>>(), [2.0, 2.0, 2.0, 2.0, 2.0, 1.0]);
+        let up = Action::Grid(GridMove::Up);
+        let (d, h) = free_motion_tick(Pose::new(0.0, 0.0, 0.0), up, Kinematics::Grid { step: 10.0 }, 4);
+        assert_eq!((d, h), (Vec2::new(0.0, 2.0), 90.0));
+        assert_eq!(up.as_unicycle(Kinematics::Grid { step: 10.0 }), (2.0, 0.0));
+        assert_eq!(up.as_unicycle(Kinematics::Grid { step: 1.0 }), (1.0, 0.0));
+    }
+
+    #[test]
     fn validate_rejects_nan_and_range() {
         let u = Kinematics::Unicycle;
         assert!(validate_action(Action::Unicycle { v_p: f64::NAN, v_r: 0.0 }, u).is_err());
@@ -300,6 +346,16 @@ mod tests {
         fn wrap_is_in_range(theta in -1e6f64..1e6) {
             let w = wrap_degrees(theta);
             prop_assert!((-180.0..180.0).contains(&w), "{theta} -> {w}");
+        }
+
+        #[test]
+        fn a_grid_move_never_exceeds_the_speed_limit_and_adds_up_to_its_step(step in 0.1f64..100.0) {
+            let n = grid_move_ticks(step);
+            let lengths: Vec<f64> = (0..n + 3).map(|k| grid_tick_length(step, k)).collect();
+            prop_assert!(lengths.iter().all(|&l| (0.0..=GRID_SPEED).contains(&l)), "{lengths:?}");
+            prop_assert!(lengths[..n as usize].iter().all(|&l| l > 0.0), "a tick of the move stands still");
+            prop_assert!(lengths[n as usize..].iter().all(|&l| l == 0.0), "the move goes on past its ticks");
+            prop_assert!((lengths.iter().sum::<f64>() - step).abs() < 1e-9);
         }
 
         #[test]

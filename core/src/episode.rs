@@ -83,6 +83,8 @@ pub struct EpisodeResult {
 }
 
 const SPAWN_TRIES: u32 = 2000;
+/// Keys held for a human grid agent during one move at most (a move of 10 px lasts 5 ticks).
+const MAX_HELD_KEYS: usize = 64;
 /// Clearance kept between spawned discs.
 const SPAWN_GAP: f64 = 2.0;
 
@@ -181,6 +183,8 @@ impl Episode {
                 frames: Vec::new(),
                 fuel: Vec::new(),
                 debug: Vec::new(),
+                grid_move: None,
+                held_keys: Vec::new(),
             };
             let body =
                 Body { id: 0, role: Role::Live { slot }, pose, radius: r, goal, last_action: None, present: true };
@@ -228,9 +232,11 @@ impl Episode {
         agent.fault = Some(fault);
     }
 
-    /// Asks every running controller for its action and steps the world once.
+    /// Asks every controller that [`World::awaits_decision`] for its action and steps the world
+    /// once; a grid agent in the middle of a move is not asked (one decision per move).
     ///
-    /// `keys(slot)` supplies keyboard events for human agents.
+    /// `keys(slot)` supplies keyboard events for human agents, every tick; keys that arrive during
+    /// a grid move are held and handed over with the next decision, so no press is lost.
     pub fn tick(
         &mut self,
         controllers: &mut [Box<dyn Controller>],
@@ -242,6 +248,15 @@ impl Episode {
                     return None;
                 }
                 let k = if self.setups[slot].human { keys(slot) } else { Vec::new() };
+                let held = &mut self.world.live[slot].held_keys;
+                held.extend(k);
+                // A long move must not hoard keys without bound; the newest carry the intent.
+                let excess = held.len().saturating_sub(MAX_HELD_KEYS);
+                held.drain(..excess);
+                if !self.world.awaits_decision(slot) {
+                    return None;
+                }
+                let k = std::mem::take(&mut self.world.live[slot].held_keys);
                 let obs = self.world.observe(slot, &self.config, k);
                 Some(controllers[slot].act(&obs))
             })

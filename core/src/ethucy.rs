@@ -369,6 +369,14 @@ pub fn import(
             message: format!("scale {} px/m is not positive", cfg.scale),
         });
     }
+    // The options are checked with the ranges a recording reader applies, so every recording
+    // written here reads back.
+    let placement = |message: String| EthUcyError::Placement { file: file.into(), message };
+    crate::limits::check("radius", cfg.radius, crate::limits::RADIUS).map_err(placement)?;
+    crate::limits::check("scale", cfg.scale, crate::limits::Range::positive_up_to(crate::limits::MAX_WORLD_SIZE))
+        .map_err(placement)?;
+    crate::limits::check("offset.x", cfg.offset.x, crate::limits::RECORDED_COORDINATE).map_err(placement)?;
+    crate::limits::check("offset.y", cfg.offset.y, crate::limits::RECORDED_COORDINATE).map_err(placement)?;
     let origin = cfg.from_frame.unwrap_or(scene.first_frame);
     let to = cfg.to_frame.unwrap_or(scene.last_frame);
     let mut out = Vec::new();
@@ -395,6 +403,15 @@ pub fn import(
         }
         let t0 = points[0].0.round() as u64;
         let t1 = points[points.len() - 1].0.round() as u64;
+        // Checked before allocating the frames: a far-off frame id would ask for a huge track.
+        if points[points.len() - 1].0.is_nan() || points[points.len() - 1].0 > crate::limits::MAX_TICKS as f64 {
+            return Err(placement(format!(
+                "line {}: pedestrian {} ends at tick {t1}, after tick {} (the longest episode); use --from and --duration",
+                kept[kept.len() - 1].line,
+                track.ped,
+                crate::limits::MAX_TICKS
+            )));
+        }
         // The first heading: the direction of the first annotation step that moves at all.
         let theta = points
             .windows(2)

@@ -176,7 +176,8 @@ impl Map {
 
     /// True when a disc of radius `r` at `p` overlaps no wall and lies inside the bounds.
     pub fn disc_is_free(&self, p: Vec2, r: f64) -> bool {
-        p.is_finite() && self.solids.iter().all(|w| w.distance_to(p) >= r - 1e-9)
+        // The bound slabs are finite, so a point far outside them would pass the wall test alone.
+        p.is_finite() && self.bounds().contains(p) && self.solids.iter().all(|w| w.distance_to(p) >= r - 1e-9)
     }
 
     /// Moves a disc by `delta`, stopping at walls and sliding along them; never tunnels.

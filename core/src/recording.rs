@@ -8,14 +8,21 @@ use serde::ser::SerializeSeq;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::agent::Outcome;
-use crate::dynamics::{Action, GridMove, Kinematics, Pose, validate_action};
+use crate::dynamics::{Action, GridMove, Kinematics, Pose, free_motion, grid_move_ticks, validate_action};
 use crate::goal::Goal;
+use crate::limits::{self, MAX_TICKS};
 use crate::map::Map;
 
 /// Value of the `format` field of every recording.
 pub const RECORDING_FORMAT: &str = "sds-recording";
 /// Current version of the recording format.
-pub const RECORDING_VERSION: u32 = 1;
+///
+/// Version 2: a grid move of `step` px spans `ceil(step / 2)` frames, each carrying the move, and
+/// fuel has one entry per decision. Version 1 (still read and replayed as written): a grid move
+/// took one frame. Unicycle recordings mean the same in both.
+pub const RECORDING_VERSION: u32 = 2;
+/// The oldest recording version this build reads.
+pub const RECORDING_VERSION_MIN: u32 = 1;
 
 /// Who produced a recording.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -113,7 +120,7 @@ struct Header {
 impl Recording {
     /// Last tick at which the agent is present (inclusive).
     pub fn end_tick(&self) -> u64 {
-        self.start_tick + self.frames.len().saturating_sub(1) as u64
+        self.start_tick.saturating_add(self.frames.len().saturating_sub(1) as u64)
     }
 
     /// Frame shown at episode tick `tick`, if the agent is present then.
@@ -146,10 +153,10 @@ impl Recording {
             None => return Err(version_err("not a recording (no `format` field)".into())),
         }
         match header.version {
-            Some(RECORDING_VERSION) => {}
+            Some(RECORDING_VERSION_MIN..=RECORDING_VERSION) => {}
             Some(v) => {
                 return Err(version_err(format!(
-                    "recording format version {v} is not supported (this build reads version {RECORDING_VERSION})"
+                    "recording format version {v} is not supported (this build reads versions {RECORDING_VERSION_MIN} to {RECORDING_VERSION})"
                 )));
             }
             None => return Err(version_err("no `version` field".into())),
@@ -163,17 +170,63 @@ impl Recording {
         Ok(rec)
     }
 
+    /// Frames one decision spans: a grid move's ticks from version 2 on, else one.
+    fn frames_per_decision(&self) -> u32 {
+        match self.agent.kinematics {
+            Kinematics::Grid { step } if self.version >= 2 => grid_move_ticks(step),
+            _ => 1,
+        }
+    }
+
+    /// Number of `act` calls the run made: one per grid move, one per tick otherwise.
+    pub fn decisions(&self) -> usize {
+        let acts = self.frames.len().saturating_sub(1);
+        acts.div_ceil(self.frames_per_decision() as usize)
+    }
+
+    /// Checks the content as a reader would; writers call it first, so nothing saved is refused
+    /// when read back. The error names the first bad frame (0 for the header's numbers).
+    pub fn check(&self) -> Result<(), (usize, String)> {
+        self.validate()
+    }
+
     fn validate(&self) -> Result<(), (usize, String)> {
         if self.frames.is_empty() {
             return Err((0, "a recording needs at least one frame".into()));
         }
-        if !(self.agent.radius.is_finite() && self.agent.radius > 0.0) {
-            return Err((0, format!("agent radius {} is not a positive number", self.agent.radius)));
+        limits::check("agent.radius", self.agent.radius, limits::RADIUS).map_err(|m| (0, m))?;
+        if let crate::dynamics::Kinematics::Grid { step } = self.agent.kinematics {
+            limits::check("agent.kinematics.step", step, limits::GRID_STEP).map_err(|m| (0, m))?;
+        }
+        if let Some(t) = self.agent.goal.target {
+            limits::check("agent.goal.target.x", t.x, limits::RECORDED_COORDINATE).map_err(|m| (0, m))?;
+            limits::check("agent.goal.target.y", t.y, limits::RECORDED_COORDINATE).map_err(|m| (0, m))?;
+        }
+        // Bounding the ticks keeps `end_tick` and every replay length far from overflow.
+        let len = self.frames.len() as u64;
+        if self.start_tick > MAX_TICKS || len > MAX_TICKS + 1 - self.start_tick {
+            return Err((
+                0,
+                format!(
+                    "start_tick {} with {len} frames ends after tick {MAX_TICKS}, the longest episode",
+                    self.start_tick
+                ),
+            ));
         }
         let last = self.frames.len() - 1;
+        let per = self.frames_per_decision() as usize;
         for (k, f) in self.frames.iter().enumerate() {
-            if !f.pose.is_finite() || !(-180.0..180.0).contains(&f.pose.theta) {
-                return Err((k, format!("pose {:?} is not finite or its heading is outside [-180, 180)", f.pose)));
+            let inside =
+                limits::RECORDED_COORDINATE.contains(f.pose.x) && limits::RECORDED_COORDINATE.contains(f.pose.y);
+            if !f.pose.is_finite() || !inside || !(-180.0..180.0).contains(&f.pose.theta) {
+                return Err((
+                    k,
+                    format!(
+                        "pose {:?} is not finite, outside {} px or its heading is outside [-180, 180)",
+                        f.pose,
+                        limits::RECORDED_COORDINATE
+                    ),
+                ));
             }
             match f.action {
                 Some(a) => {
@@ -181,6 +234,9 @@ impl Recording {
                         return Err((k, "the last frame must not carry an action".into()));
                     }
                     validate_action(a, self.agent.kinematics).map_err(|e| (k, e.to_string()))?;
+                    if k % per != 0 && self.frames[k - 1].action != Some(a) {
+                        return Err((k, format!("a grid move lasts {per} frames, but the move changes within one")));
+                    }
                 }
                 None if k != last => {
                     return Err((k, "only the last frame may lack an action".into()));
@@ -188,21 +244,34 @@ impl Recording {
                 None => {}
             }
         }
-        let acts = self.frames.len() - 1;
+        let acts = self.decisions();
         if !self.fuel.is_empty() && self.fuel.len() != acts {
-            return Err((0, format!("{} fuel entries for {acts} actions", self.fuel.len())));
+            return Err((0, format!("{} fuel entries for {acts} decisions", self.fuel.len())));
         }
         Ok(())
     }
 
     /// Re-simulates the recorded actions from the first pose and checks every pose bit for bit.
     ///
-    /// Agents never push each other, so a run depends only on its own actions and the walls.
+    /// Agents never push each other, so a run depends only on its own actions and the walls. A
+    /// grid move starts at the first frame and every `ceil(step / 2)` frames after it (a move is
+    /// never cut short while the run goes on), so the frame index gives its tick.
     pub fn verify_replay(&self, map: &Map) -> Result<(), (usize, String)> {
+        let (r, kinematics) = (self.agent.radius, self.agent.kinematics);
+        let per = self.frames_per_decision() as usize;
+        let legacy_grid = self.version < 2 && matches!(kinematics, Kinematics::Grid { .. });
         let mut pose = self.frames[0].pose;
         for (k, pair) in self.frames.windows(2).enumerate() {
             let Some(action) = pair[0].action else { break };
-            pose = crate::world::advance(map, pose, self.agent.radius, action, self.agent.kinematics).0;
+            pose = if legacy_grid {
+                // Version 1 walked a whole grid move in one tick.
+                let (delta, theta) = free_motion(pose, action, kinematics);
+                let end = map.move_disc(pose.position(), r, delta).end;
+                Pose { x: end.x, y: end.y, theta }
+            } else {
+                let tick = (k % per) as u32; // below frames_per_decision, a u32
+                crate::world::advance_tick(map, pose, r, action, kinematics, tick).0
+            };
             let want = pair[1].pose;
             if pose.x.to_bits() != want.x.to_bits()
                 || pose.y.to_bits() != want.y.to_bits()

@@ -3,7 +3,7 @@
 //! The syntax is documented in `docs/FORMATS.md`. Parsing takes text, never a path: the caller
 //! reads files and resolves named maps (see [`parse_scenario`]).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Range;
 
 use serde::Deserialize;
@@ -11,6 +11,7 @@ use toml::Spanned;
 
 use crate::dynamics::{Kinematics, Pose, Vec2};
 use crate::goal::{GoalKind, GoalRules};
+use crate::limits::{self, MAX_AGENTS, MAX_WALLS, check};
 use crate::map::{Gem, GemColor, Map, Rect, Room};
 
 /// A scenario error: where in which file, and what is wrong.
@@ -158,10 +159,26 @@ struct RawRect {
     h: f64,
 }
 
-impl RawRect {
-    fn rect(&self) -> Rect {
-        Rect::from_xywh(self.x, self.y, self.w, self.h)
+/// Checks a rectangle's four numbers: a finite corner, a positive size, and either lying wholly
+/// within the world (`whole`, for rooms and spawn regions) or touching it (walls may stick out).
+fn check_rect(field: &str, x: f64, y: f64, w: f64, h: f64, world: (f64, f64), whole: bool) -> Result<Rect, String> {
+    let span = 2.0 * limits::MAX_WORLD_SIZE;
+    check(&format!("{field}.x"), x, limits::Range::closed(-span, span))?;
+    check(&format!("{field}.y"), y, limits::Range::closed(-span, span))?;
+    check(&format!("{field}.w"), w, limits::Range::positive_up_to(span))?;
+    check(&format!("{field}.h"), h, limits::Range::positive_up_to(span))?;
+    let r = Rect::from_xywh(x, y, w, h);
+    // A size that vanishes when added to its corner (1e-112 at x = 10) is no size at all.
+    if r.max.x <= r.min.x || r.max.y <= r.min.y {
+        return Err(format!("{field}: ({x}, {y}, {w} x {h}) has no area"));
     }
+    let bounds = Rect::from_xywh(0.0, 0.0, world.0, world.1);
+    let ok = if whole { bounds.contains(r.min) && bounds.contains(r.max) } else { bounds.overlaps(&r) };
+    if !ok {
+        let how = if whole { "must lie inside" } else { "lies outside" };
+        return Err(format!("{field}: ({x}, {y}, {w} x {h}) {how} the {} x {} world", world.0, world.1));
+    }
+    Ok(r)
 }
 
 #[derive(Deserialize)]
@@ -192,8 +209,8 @@ struct RawRoom {
 struct RawMap {
     #[serde(default)]
     name: Option<String>,
-    width: f64,
-    height: f64,
+    width: Spanned<f64>,
+    height: Spanned<f64>,
     #[serde(default)]
     walls: Vec<Spanned<RawRect>>,
     #[serde(default)]
@@ -230,12 +247,12 @@ impl<'de> Deserialize<'de> for RawMapRef {
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawRules {
-    reach_distance: Option<f64>,
-    isolate_distance: Option<f64>,
-    isolate_hold: Option<f64>,
-    socialize_distance: Option<f64>,
-    socialize_hold: Option<f64>,
-    personal_space: Option<f64>,
+    reach_distance: Option<Spanned<f64>>,
+    isolate_distance: Option<Spanned<f64>>,
+    isolate_hold: Option<Spanned<f64>>,
+    socialize_distance: Option<Spanned<f64>>,
+    socialize_hold: Option<Spanned<f64>>,
+    personal_space: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -243,8 +260,8 @@ struct RawRules {
 struct RawSpawn {
     room: Option<String>,
     at: Option<[f64; 2]>,
-    region: Option<RawRect>,
-    heading: Option<f64>,
+    region: Option<Spanned<RawRect>>,
+    heading: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -255,19 +272,19 @@ struct RawAgent {
     #[serde(default)]
     human: bool,
     goal: Spanned<String>,
-    target: Option<[f64; 2]>,
+    target: Option<Spanned<[f64; 2]>>,
     spawn: Spanned<RawSpawn>,
     count: Option<Spanned<u32>>,
     radius: Option<Spanned<f64>>,
     kinematics: Option<Spanned<String>>,
-    grid_step: Option<f64>,
+    grid_step: Option<Spanned<f64>>,
     #[serde(default)]
     params: BTreeMap<String, toml::Value>,
     #[serde(default)]
     assets: BTreeMap<String, String>,
-    init_fuel: Option<u64>,
-    act_fuel: Option<u64>,
-    memory_mib: Option<u32>,
+    init_fuel: Option<Spanned<u64>>,
+    act_fuel: Option<Spanned<u64>>,
+    memory_mib: Option<Spanned<u32>>,
 }
 
 #[derive(Deserialize)]
@@ -284,7 +301,7 @@ struct RawScenario {
     #[serde(default = "default_true")]
     goals_visible: bool,
     #[serde(default = "default_observe_limit")]
-    observe_limit: usize,
+    observe_limit: Spanned<usize>,
     #[serde(default)]
     rules: RawRules,
     ghosts: Option<String>,
@@ -299,8 +316,8 @@ fn default_time_limit() -> Spanned<f64> {
 /// Default number of others in an observation: enough for the predictor's 11 neighbours and more.
 pub const DEFAULT_OBSERVE_LIMIT: usize = 32;
 
-fn default_observe_limit() -> usize {
-    DEFAULT_OBSERVE_LIMIT
+fn default_observe_limit() -> Spanned<usize> {
+    Spanned::new(0..0, DEFAULT_OBSERVE_LIMIT)
 }
 
 fn default_true() -> bool {
@@ -320,23 +337,17 @@ pub fn parse_map(src: &str, file: &str) -> Result<Map, ScenarioError> {
 
 fn build_map(raw: RawMap, src: &str, file: &str) -> Result<Map, ScenarioError> {
     let err = |span: Range<usize>, m: String| error_at(file, src, Some(span), m);
-    if !(raw.width > 0.0 && raw.height > 0.0 && raw.width.is_finite() && raw.height.is_finite()) {
-        return Err(err(0..0, format!("map: width and height must be positive, got {} x {}", raw.width, raw.height)));
+    let width = check("width", *raw.width.get_ref(), limits::WORLD_SIZE).map_err(|m| err(raw.width.span(), m))?;
+    let height = check("height", *raw.height.get_ref(), limits::WORLD_SIZE).map_err(|m| err(raw.height.span(), m))?;
+    if raw.walls.len() > MAX_WALLS || raw.rooms.len() > MAX_WALLS {
+        return Err(err(0..0, format!("map: at most {MAX_WALLS} walls and {MAX_WALLS} rooms")));
     }
-    let bounds = Rect::from_xywh(0.0, 0.0, raw.width, raw.height);
+    let world = (width, height);
+    let bounds = Rect::from_xywh(0.0, 0.0, width, height);
     let mut walls = Vec::new();
     for (i, w) in raw.walls.iter().enumerate() {
-        let r = w.get_ref().rect();
-        if !(r.width() > 0.0 && r.height() > 0.0) {
-            return Err(err(
-                w.span(),
-                format!("walls[{i}]: size must be positive, got {} x {}", r.width(), r.height()),
-            ));
-        }
-        if !bounds.overlaps(&r) {
-            return Err(err(w.span(), format!("walls[{i}]: lies outside the {} x {} world", raw.width, raw.height)));
-        }
-        walls.push(r);
+        let r = w.get_ref();
+        walls.push(check_rect(&format!("walls[{i}]"), r.x, r.y, r.w, r.h, world, false).map_err(|m| err(w.span(), m))?);
     }
     let mut gems: Vec<Gem> = Vec::new();
     for (i, g) in raw.gems.iter().enumerate() {
@@ -348,24 +359,21 @@ fn build_map(raw: RawMap, src: &str, file: &str) -> Result<Map, ScenarioError> {
         if !bounds.contains(p) || walls.iter().any(|w| w.contains(p)) {
             return Err(err(g.span(), format!("gems[{i}]: ({}, {}) is outside the world or inside a wall", p.x, p.y)));
         }
+        check(&format!("gems[{i}].radius"), gem.radius, limits::GEM_RADIUS).map_err(|m| err(g.span(), m))?;
         gems.push(Gem { color: gem.color, position: p, radius: gem.radius });
     }
     let mut rooms: Vec<Room> = Vec::new();
+    let mut room_names = BTreeSet::new();
     for (i, r) in raw.rooms.iter().enumerate() {
         let room = r.get_ref();
-        let area = Rect::from_xywh(room.x, room.y, room.w, room.h);
-        if rooms.iter().any(|o| o.name == room.name) {
+        if !room_names.insert(room.name.as_str()) {
             return Err(err(r.span(), format!("rooms[{i}]: a second room named `{}`", room.name)));
         }
-        if !(area.width() > 0.0 && area.height() > 0.0 && bounds.overlaps(&area)) {
-            return Err(err(
-                r.span(),
-                format!("rooms[{i}]: `{}` must have a positive size inside the world", room.name),
-            ));
-        }
+        let area = check_rect(&format!("rooms[{i}]"), room.x, room.y, room.w, room.h, world, true)
+            .map_err(|m| err(r.span(), m))?;
         rooms.push(Room { name: room.name.clone(), area });
     }
-    Ok(Map::new(raw.width, raw.height, walls, gems, rooms))
+    Ok(Map::new(width, height, walls, gems, rooms))
 }
 
 /// Parses a scenario. `load_map(name)` returns `(file name, text)` of a named map file.
@@ -385,24 +393,37 @@ pub fn parse_scenario(
         }
         RawMapRef::Inline(m) => (m.name.clone().unwrap_or_else(|| raw.name.clone()), build_map(m, src, file)?),
     };
-    let limit = *raw.time_limit.get_ref();
-    if !(limit > 0.0 && limit.is_finite()) {
-        return Err(err(
-            raw.time_limit.span(),
-            format!("time_limit: must be a positive number of seconds, got {limit}"),
-        ));
-    }
+    let limit = check("time_limit", *raw.time_limit.get_ref(), limits::TIME_LIMIT)
+        .map_err(|m| err(raw.time_limit.span(), m))?;
+    let observe_limit = *raw.observe_limit.get_ref();
+    limits::check_count("observe_limit", observe_limit as u64, 0, MAX_AGENTS as u64)
+        .map_err(|m| err(raw.observe_limit.span(), m))?;
     let d = GoalRules::default();
     let r = &raw.rules;
-    let rules = GoalRules {
-        reach_distance: r.reach_distance.unwrap_or(d.reach_distance),
-        isolate_distance: r.isolate_distance.unwrap_or(d.isolate_distance),
-        isolate_hold: r.isolate_hold.map_or(d.isolate_hold, |s| seconds_to_ticks(s) as u32),
-        socialize_distance: r.socialize_distance.unwrap_or(d.socialize_distance),
-        socialize_hold: r.socialize_hold.map_or(d.socialize_hold, |s| seconds_to_ticks(s) as u32),
-        personal_space: r.personal_space.unwrap_or(d.personal_space),
+    let rule = |name: &str, v: &Option<Spanned<f64>>, range: limits::Range| -> Result<Option<f64>, ScenarioError> {
+        v.as_ref()
+            .map(|v| check(&format!("rules.{name}"), *v.get_ref(), range).map_err(|m| err(v.span(), m)))
+            .transpose()
     };
+    let hold = |s: f64| seconds_to_ticks(s).max(1) as u32;
+    let rules = GoalRules {
+        reach_distance: rule("reach_distance", &r.reach_distance, limits::DISTANCE)?.unwrap_or(d.reach_distance),
+        isolate_distance: rule("isolate_distance", &r.isolate_distance, limits::DISTANCE)?
+            .unwrap_or(d.isolate_distance),
+        isolate_hold: rule("isolate_hold", &r.isolate_hold, limits::HOLD)?.map_or(d.isolate_hold, hold),
+        socialize_distance: rule("socialize_distance", &r.socialize_distance, limits::DISTANCE)?
+            .unwrap_or(d.socialize_distance),
+        socialize_hold: rule("socialize_hold", &r.socialize_hold, limits::HOLD)?.map_or(d.socialize_hold, hold),
+        personal_space: rule("personal_space", &r.personal_space, limits::DISTANCE)?.unwrap_or(d.personal_space),
+    };
+    // Counted before expanding, so a file of many entries is refused at once.
+    if raw.agents.len() > MAX_AGENTS {
+        let s = raw.agents[MAX_AGENTS].span();
+        return Err(err(s, format!("agents: at most {MAX_AGENTS} entries, got {}", raw.agents.len())));
+    }
+    let world = (map.width, map.height);
     let mut agents: Vec<AgentSpec> = Vec::new();
+    let mut names = BTreeSet::new();
     for (i, a) in raw.agents.iter().enumerate() {
         let span = a.span();
         let a = a.get_ref();
@@ -428,8 +449,18 @@ pub fn parse_scenario(
                     format!("{}: map `{map_name}` has no {} gem", field("goal"), color.name()),
                 ));
             }
-            let target = match (kind, a.target) {
-                (GoalKind::Point, Some([x, y])) => Some(Vec2::new(x, y)),
+            let target = match (kind, &a.target) {
+                (GoalKind::Point, Some(t)) => {
+                    let [x, y] = *t.get_ref();
+                    let p = Vec2::new(x, y);
+                    if !map.bounds().contains(p) {
+                        return Err(err(
+                            t.span(),
+                            format!("{}: ({x}, {y}) is not a finite point inside the world", field("target")),
+                        ));
+                    }
+                    Some(p)
+                }
                 (GoalKind::Point, None) => {
                     return Err(err(a.goal.span(), format!("{}: a point goal needs `target = [x, y]`", field("goal"))));
                 }
@@ -438,13 +469,21 @@ pub fn parse_scenario(
             GoalSpec::Fixed(kind, target)
         };
         let radius = a.radius.as_ref().map_or(DEFAULT_RADIUS, |r| *r.get_ref());
-        if !(radius > 0.0 && radius < 100.0) {
+        if !limits::RADIUS.contains(radius) {
             let s = a.radius.as_ref().map_or(span.clone(), |r| r.span());
             return Err(err(s, format!("{}: must be in (0, 100) pixels, got {radius}", field("radius"))));
         }
         let kinematics = match a.kinematics.as_ref().map(|k| (k.get_ref().as_str(), k.span())) {
             None | Some(("unicycle", _)) => Kinematics::Unicycle,
-            Some(("grid", _)) => Kinematics::Grid { step: a.grid_step.unwrap_or(1.0) },
+            Some(("grid", _)) => {
+                let step = match &a.grid_step {
+                    Some(g) => {
+                        check(&field("grid_step"), *g.get_ref(), limits::GRID_STEP).map_err(|m| err(g.span(), m))?
+                    }
+                    None => 1.0,
+                };
+                Kinematics::Grid { step }
+            }
             Some((other, s)) => {
                 return Err(err(
                     s,
@@ -454,9 +493,15 @@ pub fn parse_scenario(
         };
         let sp = a.spawn.get_ref();
         let spawn_span = a.spawn.span();
+        let heading = match &sp.heading {
+            Some(h) => {
+                Some(check(&field("spawn.heading"), *h.get_ref(), limits::HEADING).map_err(|m| err(h.span(), m))?)
+            }
+            None => None,
+        };
         let spawn = match (&sp.at, &sp.room, &sp.region) {
             (Some([x, y]), None, None) => {
-                let pose = Pose::new(*x, *y, sp.heading.unwrap_or(0.0));
+                let pose = Pose::new(*x, *y, heading.unwrap_or(0.0));
                 if !map.disc_is_free(pose.position(), radius) {
                     return Err(err(
                         spawn_span,
@@ -480,9 +525,14 @@ pub fn parse_scenario(
                         ),
                     )
                 })?;
-                Spawn::Region { area, heading: sp.heading, room: Some(room.clone()) }
+                Spawn::Region { area, heading, room: Some(room.clone()) }
             }
-            (None, None, Some(r)) => Spawn::Region { area: r.rect(), heading: sp.heading, room: None },
+            (None, None, Some(r)) => {
+                let q = r.get_ref();
+                let area = check_rect(&field("spawn.region"), q.x, q.y, q.w, q.h, world, true)
+                    .map_err(|m| err(r.span(), m))?;
+                Spawn::Region { area, heading, room: None }
+            }
             _ => {
                 return Err(err(
                     spawn_span,
@@ -504,14 +554,34 @@ pub fn parse_scenario(
             })
             .collect();
         let count = a.count.as_ref().map_or(1, |c| *c.get_ref());
-        if count == 0 || count > 10_000 {
+        if count == 0 || count as usize > MAX_AGENTS - agents.len() {
             let s = a.count.as_ref().map_or(span.clone(), |c| c.span());
-            return Err(err(s, format!("{}: must be between 1 and 10000, got {count}", field("count"))));
+            return Err(err(
+                s,
+                format!(
+                    "{}: must be at least 1, and the scenario at most {MAX_AGENTS} agents in all, got {count}",
+                    field("count")
+                ),
+            ));
         }
+        let positive = |name: &str, v: &Option<Spanned<u64>>| -> Result<Option<u64>, ScenarioError> {
+            v.as_ref()
+                .map(|v| limits::check_count(&field(name), *v.get_ref(), 1, u64::MAX).map_err(|m| err(v.span(), m)))
+                .transpose()
+        };
+        let init_fuel = positive("init_fuel", &a.init_fuel)?;
+        let act_fuel = positive("act_fuel", &a.act_fuel)?;
+        let memory_mib = match &a.memory_mib {
+            Some(m) => Some(
+                limits::check_count(&field("memory_mib"), u64::from(*m.get_ref()), 1, u64::from(limits::MAX_MEMORY_MIB))
+                    .map_err(|e| err(m.span(), e))? as u32,
+            ),
+            None => None,
+        };
         let base = a.name.clone().unwrap_or_else(|| format!("{}-{i}", a.kind));
         for k in 0..count {
             let name = if count == 1 { base.clone() } else { format!("{base}-{}", k + 1) };
-            if agents.iter().any(|o| o.name == name) {
+            if !names.insert(name.clone()) {
                 return Err(err(span.clone(), format!("{}: a second agent named `{name}`", field("name"))));
             }
             agents.push(AgentSpec {
@@ -524,7 +594,7 @@ pub fn parse_scenario(
                 kinematics,
                 params: params.clone(),
                 assets: a.assets.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
-                limits: Limits { init_fuel: a.init_fuel, act_fuel: a.act_fuel, memory_mib: a.memory_mib },
+                limits: Limits { init_fuel, act_fuel, memory_mib },
             });
         }
     }
@@ -536,7 +606,7 @@ pub fn parse_scenario(
         time_limit: seconds_to_ticks(limit),
         end_on_collision: raw.end_on_collision,
         goals_visible: raw.goals_visible,
-        observe_limit: raw.observe_limit,
+        observe_limit,
         rules,
         ghosts: raw.ghosts,
         agents,

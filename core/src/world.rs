@@ -9,7 +9,7 @@ use crate::agent::{
     ActOutput, AgentFault, FaultKind, KeyEvent, MAX_DEBUG_POINTS, MAX_DEBUG_POLYLINES, Observation, OtherView, Outcome,
 };
 use crate::broadphase::Grid;
-use crate::dynamics::{Action, Kinematics, Pose, free_motion, validate_action};
+use crate::dynamics::{Action, GridMove, Kinematics, Pose, Vec2, free_motion_tick, grid_move_ticks, validate_action};
 use crate::goal::{Goal, GoalRules, GoalTracker, Surroundings};
 use crate::map::Map;
 use crate::recording::{Frame, Recording};
@@ -96,6 +96,20 @@ pub struct LiveAgent {
     pub fuel: Vec<u64>,
     /// Latest debug drawing.
     pub debug: Vec<crate::agent::Polyline>,
+    /// The grid move under way, if its last tick is still to come; the agent is asked for a
+    /// decision only when this is `None`.
+    pub grid_move: Option<MoveInProgress>,
+    /// Keys pressed while a grid move was under way, handed over with the next decision.
+    pub held_keys: Vec<KeyEvent>,
+}
+
+/// A grid move spanning several ticks (a macro action): one decision, then the world walks it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MoveInProgress {
+    /// The move decided.
+    pub action: GridMove,
+    /// Ticks of it already walked (at least 1, fewer than [`grid_move_ticks`]).
+    pub ticks_done: u32,
 }
 
 /// Raw per-agent counters; [`crate::metrics`] turns them into reported metrics.
@@ -115,7 +129,92 @@ pub struct LiveStats {
     pub min_distance: f64,
     /// Ticks with another body's centre inside personal space.
     pub personal_space_ticks: u64,
+    /// Contact onsets with people, split by who closed in ([`ContactBlame`]).
+    pub blame: BlameCounts,
+    /// Smallest time to collision seen, ticks ([`time_to_collision`]); infinite if never on course.
+    pub min_ttc_ticks: f64,
 }
+
+/// Who closed in at a contact onset with another agent or a ghost.
+///
+/// At the onset tick the closing speed along the line between the two centres is split into
+/// this agent's share (its own displacement this tick towards the other) and the other's; the
+/// larger share closed in. An agent that barely moved (under [`STANDING_SPEED`] px this tick)
+/// was standing, whoever it was hit by. SEAN and HuNavSim report contacts split this way,
+/// because a replayed person can walk into a robot that stands still.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactBlame {
+    /// The agent closed in faster than the other: an at-fault contact.
+    Agent,
+    /// The other closed in at least as fast.
+    Other,
+    /// The agent was standing.
+    Standing,
+}
+
+/// Displacement per tick below which an agent counts as standing at a contact onset, px.
+pub const STANDING_SPEED: f64 = 0.05;
+
+/// Contact onsets by [`ContactBlame`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct BlameCounts {
+    /// The agent closed in (at fault).
+    pub agent: u32,
+    /// The other closed in.
+    pub other: u32,
+    /// The agent was standing.
+    pub standing: u32,
+}
+
+/// Who closed in at the onset of a contact between `me` and `other`, from their positions on
+/// the tick before (`*_before`) and at the onset tick.
+pub fn contact_blame(me_before: Vec2, me: Vec2, other_before: Vec2, other: Vec2) -> ContactBlame {
+    let my_move = me - me_before;
+    if my_move.length() < STANDING_SPEED {
+        return ContactBlame::Standing;
+    }
+    let line = other - me;
+    let d = line.length();
+    if d < 1e-12 {
+        // Centres coincide: no line to split along; whoever moved more closed in.
+        return if my_move.length() > (other - other_before).length() {
+            ContactBlame::Agent
+        } else {
+            ContactBlame::Other
+        };
+    }
+    let u = line * (1.0 / d);
+    let mine = my_move.dot(u);
+    let theirs = -(other - other_before).dot(u);
+    if mine >= theirs { ContactBlame::Agent } else { ContactBlame::Other }
+}
+
+/// Ticks until two discs moving at constant velocity (px per tick) first touch: 0 when they
+/// already touch, infinite when they never will.
+pub fn time_to_collision(p: Vec2, v: Vec2, q: Vec2, w: Vec2, reach: f64) -> f64 {
+    let d = q - p;
+    let rel = w - v;
+    let c = d.dot(d) - reach * reach;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let a = rel.dot(rel);
+    let b = 2.0 * d.dot(rel);
+    if a <= 0.0 || b >= 0.0 {
+        return f64::INFINITY;
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return f64::INFINITY;
+    }
+    // The smaller root, written to avoid cancellation: 2c / (−b + √disc).
+    2.0 * c / (-b + disc.sqrt())
+}
+
+/// How far ahead the time-to-collision metric looks for neighbours: at the largest closing
+/// speed (two walkers at 2 px/tick head-on) this is 2.5 s away.
+pub const TTC_RANGE: f64 = 600.0;
 
 /// Something that happened during a tick; golden logs of these are snapshot-tested.
 #[derive(Debug, Clone, PartialEq)]
@@ -191,9 +290,22 @@ pub struct World {
 
 /// One tick of free motion followed by wall resolution: the motion model everyone shares.
 ///
-/// Returns the new pose and whether a wall blocked the motion.
+/// Returns the new pose and whether a wall blocked the motion. For a grid move this is its first
+/// tick; [`advance_tick`] walks the others.
 pub fn advance(map: &Map, pose: Pose, radius: f64, action: Action, kinematics: Kinematics) -> (Pose, bool) {
-    let (delta, theta) = free_motion(pose, action, kinematics);
+    advance_tick(map, pose, radius, action, kinematics, 0)
+}
+
+/// Tick `k` (from 0) of an action, walls resolved: [`advance`] for any tick of a grid move.
+pub fn advance_tick(
+    map: &Map,
+    pose: Pose,
+    radius: f64,
+    action: Action,
+    kinematics: Kinematics,
+    k: u32,
+) -> (Pose, bool) {
+    let (delta, theta) = free_motion_tick(pose, action, kinematics, k);
     let moved = map.move_disc(pose.position(), radius, delta);
     (Pose { x: moved.end.x, y: moved.end.y, theta }, moved.blocked)
 }
@@ -209,6 +321,7 @@ impl World {
             agent.id = body.id;
             agent.tracker = GoalTracker::new(&body.goal, body.pose.position());
             agent.stats.min_distance = f64::INFINITY;
+            agent.stats.min_ttc_ticks = f64::INFINITY;
             agent.frames = vec![Frame { pose: body.pose, action: None }];
             bodies.push(body);
             agents.push(agent);
@@ -233,6 +346,12 @@ impl World {
     /// True while the live agent in `slot` still acts.
     pub fn is_running(&self, slot: usize) -> bool {
         self.live[slot].outcome.is_none()
+    }
+
+    /// True when the live agent in `slot` runs and must be asked for an action this tick: not in
+    /// the middle of a grid move, which the world walks on by itself.
+    pub fn awaits_decision(&self, slot: usize) -> bool {
+        self.is_running(slot) && self.live[slot].grid_move.is_none()
     }
 
     /// The observation the live agent in `slot` gets at the current tick.
@@ -324,10 +443,15 @@ fn check_debug(out: &ActOutput) -> Result<(), AgentFault> {
 }
 
 /// Advances the world by one tick. `answers[slot]` is the live agent's answer (`None` if not asked).
+///
+/// An agent that [`World::awaits_decision`] must answer; one in the middle of a grid move walks
+/// its next tick whatever it answers, so it should not be asked.
 pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepReport {
     let mut report = StepReport::default();
     let tick = world.tick;
     let map = Arc::clone(&world.map);
+    // Where everyone was before this tick: contact blame and time to collision need velocities.
+    let before: Vec<Option<Vec2>> = world.bodies.iter().map(|b| b.present.then(|| b.pose.position())).collect();
 
     // 1. Live agents move (or fault) using the answers to the observation of this tick.
     for slot in 0..world.live.len() {
@@ -336,22 +460,36 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
         }
         let id = world.live[slot].id as usize;
         let kinematics = world.live[slot].kinematics;
-        let answer = answers
-            .get(slot)
-            .cloned()
-            .flatten()
-            .unwrap_or_else(|| Err(AgentFault::new(FaultKind::Other, "no answer for a running agent")));
-        let validated = answer.and_then(|out| {
-            check_debug(&out)?;
-            let action = validate_action(out.action, kinematics)
-                .map_err(|e| AgentFault::new(FaultKind::InvalidAction, e.to_string()))?;
-            Ok((action, out))
-        });
+        let under_way = world.live[slot].grid_move;
+        let validated = match under_way {
+            // The move decided earlier goes on; nobody is asked, so there is nothing to validate.
+            Some(m) => Ok((Action::Grid(m.action), None)),
+            None => {
+                let answer = answers
+                    .get(slot)
+                    .cloned()
+                    .flatten()
+                    .unwrap_or_else(|| Err(AgentFault::new(FaultKind::Other, "no answer for a running agent")));
+                answer.and_then(|out| {
+                    check_debug(&out)?;
+                    let action = validate_action(out.action, kinematics)
+                        .map_err(|e| AgentFault::new(FaultKind::InvalidAction, e.to_string()))?;
+                    Ok((action, Some(out)))
+                })
+            }
+        };
         match validated {
             Ok((action, out)) => {
                 let body = &mut world.bodies[id];
-                let (pose, blocked) = advance(&map, body.pose, body.radius, action, kinematics);
+                let k = under_way.map_or(0, |m| m.ticks_done);
+                let (pose, blocked) = advance_tick(&map, body.pose, body.radius, action, kinematics, k);
                 let agent = &mut world.live[slot];
+                agent.grid_move = match (action, kinematics) {
+                    (Action::Grid(m), Kinematics::Grid { step }) if k + 1 < grid_move_ticks(step) => {
+                        Some(MoveInProgress { action: m, ticks_done: k + 1 })
+                    }
+                    _ => None,
+                };
                 agent.stats.path_length += pose.position().distance(body.pose.position());
                 if blocked && !agent.wall_blocked {
                     agent.stats.wall_contacts += 1;
@@ -362,10 +500,13 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                     last.action = Some(action);
                 }
                 agent.frames.push(Frame { pose, action: None });
-                if let Some(f) = out.fuel {
-                    agent.fuel.push(f);
+                // Fuel and the debug drawing come with a decision; between decisions they stand.
+                if let Some(out) = out {
+                    if let Some(f) = out.fuel {
+                        agent.fuel.push(f);
+                    }
+                    agent.debug = out.debug;
                 }
-                agent.debug = out.debug;
                 agent.stats.ticks += 1;
                 body.pose = pose;
                 body.last_action = Some(action);
@@ -383,7 +524,7 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                 agent.outcome = Some(Outcome::Fault);
                 agent.end_tick = Some(tick);
                 agent.fault = Some(fault);
-                // Metered runs keep one fuel entry per action; the failed call has none.
+                // Metered runs keep one fuel entry per decision; the failed call has none.
                 agent.fuel.truncate(agent.frames.len() - 1);
                 world.bodies[id].last_action = None;
             }
@@ -430,7 +571,18 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
         });
         contacts.sort_unstable();
         let nearest = world.grid.nearest(p, id).map_or(f64::INFINITY, |(_, d)| d);
+        // A body that just appeared (a ghost entering its recording) has no velocity yet.
+        let velocity = |b: u32, now: Vec2| before[b as usize].map_or(Vec2::new(0.0, 0.0), |was| now - was);
+        let mine = velocity(id, p);
+        let mut ttc = f64::INFINITY;
+        world.grid.for_each_within(p, TTC_RANGE, |other, q| {
+            if other != id {
+                let reach = r + world.bodies[other as usize].radius;
+                ttc = ttc.min(time_to_collision(p, mine, q, velocity(other, q), reach));
+            }
+        });
         let agent = &mut world.live[slot];
+        agent.stats.min_ttc_ticks = agent.stats.min_ttc_ticks.min(ttc);
         let mut collided = false;
         for &other in &contacts {
             if agent.contacts.binary_search(&other).is_err() {
@@ -439,6 +591,13 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                     agent.stats.ghost_contacts += 1;
                 } else {
                     agent.stats.agent_contacts += 1;
+                }
+                let q = world.bodies[other as usize].pose.position();
+                let q_before = q - velocity(other, q);
+                match contact_blame(p - mine, p, q_before, q) {
+                    ContactBlame::Agent => agent.stats.blame.agent += 1,
+                    ContactBlame::Other => agent.stats.blame.other += 1,
+                    ContactBlame::Standing => agent.stats.blame.standing += 1,
                 }
                 collided = true;
                 report.events.push(Event::Contact { tick: next, agent: id, other, ghost });

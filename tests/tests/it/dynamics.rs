@@ -26,6 +26,8 @@ fn live(pose: Pose) -> (LiveAgent, Body) {
         frames: vec![],
         fuel: vec![],
         debug: vec![],
+        grid_move: None,
+        held_keys: vec![],
     };
     let goal = Goal { kind: GoalKind::Isolate, target: None };
     (agent, Body { id: 0, role: Role::Live { slot: 0 }, pose, radius: 10.0, goal, last_action: None, present: true })

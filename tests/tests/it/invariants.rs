@@ -54,7 +54,20 @@ fn only_the_host_names_wasmtime_and_only_the_tui_names_the_terminal() {
 
 #[test]
 fn agents_know_only_the_interface_and_their_own_algorithms() {
-    for dir in ["sdk", "example", "greedy", "keyboard", "social", "planning", "rrt-mpc", "hostile", "nn"] {
+    for dir in [
+        "sdk",
+        "example",
+        "greedy",
+        "keyboard",
+        "social",
+        "planning",
+        "rrt-mpc",
+        "hostile",
+        "nn",
+        "walker",
+        "orca",
+        "social-force",
+    ] {
         check_absent(
             &format!("agents/{dir}/src"),
             &["wasmtime", "sds_core", "sds_host", "ratatui", "std::fs", "std::net"],

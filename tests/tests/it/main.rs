@@ -2,8 +2,10 @@
 #![expect(clippy::unwrap_used, reason = "test helpers fail loudly on unexpected errors")]
 
 mod bad_scenarios;
+mod contact_blame;
 mod determinism;
 mod dynamics;
 mod ethucy;
 mod events;
+mod hostile;
 mod invariants;
