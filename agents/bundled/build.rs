@@ -13,7 +13,7 @@ use std::process::Command;
 const TARGET: &str = "wasm32-wasip2";
 
 /// Bundled agents: (name, folder under agents/).
-const AGENTS: [&str; 6] = ["keyboard", "greedy", "social", "example", "rrt-mpc", "dqn"];
+const AGENTS: [&str; 8] = ["keyboard", "greedy", "social", "example", "rrt-mpc", "dqn", "orca", "social-force"];
 /// Test guests.
 const HOSTILE: [&str; 2] = ["hostile", "wrong-world"];
 
@@ -41,7 +41,7 @@ fn main() {
     println!("cargo::rerun-if-changed={}", workspace.join("agents/wit").display());
     println!("cargo::rerun-if-changed={}", workspace.join("agents/sdk").display());
     // Library crates the guests link: a change there changes the guests.
-    for lib in ["planning", "nn", "predictor"] {
+    for lib in ["planning", "nn", "predictor", "walker"] {
         println!("cargo::rerun-if-changed={}", workspace.join("agents").join(lib).join("src").display());
     }
     println!("cargo::rerun-if-env-changed=CARGO_TARGET_DIR");

@@ -9,7 +9,7 @@ mod embedded {
 }
 
 /// The component bytes of the bundled agent `name` (`keyboard`, `greedy`, `example`, `social`,
-/// `rrt-mpc`, `dqn`).
+/// `rrt-mpc`, `dqn`, `orca`, `social-force`).
 pub fn bundled(name: &str) -> Option<&'static [u8]> {
     find(embedded::AGENTS, name)
 }
@@ -46,6 +46,7 @@ mod tests {
             assert_eq!(header, Some(vec![0, 0x61, 0x73, 0x6d, 0x0d, 0, 1, 0]), "{name}");
         }
         assert!(names().contains(&"greedy") && names().contains(&"keyboard"));
+        assert!(names().contains(&"orca") && names().contains(&"social-force"));
         assert_eq!(bundled("no-such-agent"), None);
     }
 }

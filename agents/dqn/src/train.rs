@@ -1,12 +1,16 @@
 //! The native trainer (feature `train`): ε-greedy episodes on `sds-core` with grid kinematics,
 //! experience replay, and the optional improvements (target network, Double DQN, Huber loss,
 //! n-step returns, reward scaling). Pure and deterministic: no IO, no clock, one seed.
+//!
+//! A grid move is a macro action: the simulator walks it at 2 px per tick over `ceil(step / 2)`
+//! ticks, so one decision is one transition, and [`macro_case`] turns the move's ticks into the
+//! one eq. 22 reward of that transition.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::Arc;
 
 use sds_core::agent::{ActOutput, Outcome};
-use sds_core::dynamics::{Action, GridMove, Kinematics, Vec2};
+use sds_core::dynamics::{Action, GridMove, Kinematics, Vec2, grid_move_ticks};
 use sds_core::episode::{Episode, SpawnError};
 use sds_core::recording::Recording;
 use sds_core::scenario::Scenario;
@@ -186,6 +190,9 @@ impl DqnConfig {
             ("goal_reward".into(), self.reward.goal.to_string()),
             ("reward_scale".into(), self.reward.scale.to_string()),
             ("max_steps".into(), self.max_steps.to_string()),
+            // Moves were one tick before they became macro actions; this says which world the
+            // weights learned in.
+            ("grid_ticks_per_move".into(), grid_move_ticks(self.grid_step).to_string()),
             ("end_on_contact".into(), self.end_on_contact.to_string()),
         ])
     }
@@ -239,6 +246,8 @@ pub struct Rollout {
     pub wall_contacts: u32,
     /// Moves made.
     pub steps: u64,
+    /// Ticks simulated: `ceil(step / 2)` per move, fewer if the run ended mid-move.
+    pub ticks: u64,
     /// Distance to the goal at the end, px.
     pub final_distance: f64,
 }
@@ -359,7 +368,7 @@ impl Trainer {
             Episode::new(&scenario, ghosts, seed)?;
         }
         #[expect(clippy::cast_precision_loss, reason = "budgets are small")]
-        let pm_scale = cfg.max_steps.min(scenario.time_limit).max(1) as f64;
+        let pm_scale = move_budget(cfg.max_steps, &scenario, cfg.grid_step).max(1) as f64;
         let spec = FeatureSpec {
             kind: cfg.features,
             width: scenario.map.width,
@@ -453,7 +462,7 @@ impl Trainer {
     }
 
     fn max_steps(&self) -> u64 {
-        self.cfg.max_steps.min(self.scenario.time_limit)
+        move_budget(self.cfg.max_steps, &self.scenario, self.cfg.grid_step)
     }
 
     /// The room of the next training episode.
@@ -600,6 +609,42 @@ impl Trainer {
     }
 }
 
+/// Moves that fit in an episode: at most `max_steps`, and no more than the scenario's time limit
+/// (in ticks) holds at `ceil(step / 2)` ticks per move.
+#[must_use]
+pub fn move_budget(max_steps: u64, scenario: &Scenario, step: f64) -> u64 {
+    max_steps.min(scenario.time_limit / u64::from(grid_move_ticks(step)))
+}
+
+/// What the trainer saw on one tick of a move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TickSeen {
+    /// The run reached the goal on this tick (it ends there).
+    pub at_goal: bool,
+    /// A wall or the world bounds blocked this tick's motion.
+    pub wall_blocked: bool,
+    /// The agent ended the tick touching another agent or a ghost.
+    pub touching: bool,
+    /// A contact with another agent or a ghost began on this tick.
+    pub onset: bool,
+}
+
+/// Eq. 22's case for a whole move from its ticks, given whether the cell it ends on was visited
+/// before, and whether the move started a contact.
+///
+/// One decision is one transition with one eq. 22 reward, as when a move took one tick, so the
+/// rewards keep the scale the preset's constants were tuned on: the goal if any tick reached it
+/// (the run ends there); an obstacle if on any tick a wall blocked the agent or it touched
+/// someone (walking through a person mid-move is not free); else the revisit or step case of
+/// the cell the move ends on, the step cost charged once with `d` at the move's end. The
+/// contact-onset penalty is charged once per move that starts one or more contacts.
+#[must_use]
+pub fn macro_case(ticks: &[TickSeen], visited: bool) -> (RewardCase, bool) {
+    let at_goal = ticks.iter().any(|t| t.at_goal);
+    let obstacle = ticks.iter().any(|t| t.wall_blocked || t.touching);
+    (RewardCase::classify(at_goal, obstacle, visited), ticks.iter().any(|t| t.onset))
+}
+
 /// What one move did.
 struct Moved {
     case: RewardCase,
@@ -637,21 +682,35 @@ fn observe(ep: &Episode, spec: &FeatureSpec, moves: u64) -> Vec<f32> {
     features(spec, [p.x, p.y], moves, &others)
 }
 
-/// Steps `ep` with move `a` and classifies the result by eq. 22.
+/// Steps `ep` through the whole move `a` (one decision, then the ticks the world walks it on
+/// its own, until the move is done or the run ends) and classifies it by eq. 22 ([`macro_case`]).
 fn move_once(ep: &mut Episode, a: usize, step: f64, visited: &mut BTreeSet<(i64, i64)>, goal: Vec2) -> Moved {
     let action = Action::Grid(GridMove::ALL[a.min(3)]);
-    let before = contacts(ep);
-    ep.step_with(&[Some(Ok(ActOutput::action(action)))]);
+    let mut answer = Some(Ok(ActOutput::action(action)));
+    let mut ticks = Vec::with_capacity(grid_move_ticks(step) as usize);
+    loop {
+        let before = contacts(ep);
+        ep.step_with(&[answer.take()]);
+        let live = &ep.world.live[0];
+        ticks.push(TickSeen {
+            at_goal: live.outcome == Some(Outcome::Success),
+            wall_blocked: live.wall_blocked,
+            touching: !live.contacts.is_empty(),
+            onset: contacts(ep) > before,
+        });
+        if live.outcome.is_some() || ep.world.awaits_decision(0) {
+            break;
+        }
+    }
     let live = &ep.world.live[0];
-    let at_goal = live.outcome == Some(Outcome::Success);
-    let obstacle = live.wall_blocked || !live.contacts.is_empty();
     let fresh = visited.insert(cell(ep, step));
+    let (case, contact) = macro_case(&ticks, !fresh);
     Moved {
-        case: RewardCase::classify(at_goal, obstacle, !fresh),
+        case,
         distance: position(ep).distance(goal),
         timed_out: live.outcome == Some(Outcome::Timeout),
         ended_other: matches!(live.outcome, Some(Outcome::Collision | Outcome::Fault)),
-        contact: contacts(ep) > before,
+        contact,
     }
 }
 
@@ -670,7 +729,7 @@ pub fn greedy_rollout(
     let mut visited = BTreeSet::new();
     let mut success = false;
     let mut moves = 0;
-    while moves < max_steps.min(scenario.time_limit) {
+    while moves < move_budget(max_steps, &scenario, step) {
         let a = net.greedy(&observe(&ep, spec, moves));
         let out = move_once(&mut ep, a, step, &mut visited, goal);
         moves += 1;
@@ -684,6 +743,7 @@ pub fn greedy_rollout(
         contacts: contacts(&ep),
         wall_contacts: ep.world.live[0].stats.wall_contacts,
         steps: moves,
+        ticks: ep.world.tick,
         final_distance: position(&ep).distance(goal),
     })
 }

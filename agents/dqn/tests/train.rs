@@ -9,7 +9,8 @@ use sds_core::dynamics::{Action, GridMove};
 use sds_core::episode::Episode;
 use sds_core::recording::Recording;
 use sds_core::scenario::{Scenario, parse_scenario};
-use sds_dqn::train::{DqnConfig, Trainer};
+use sds_dqn::RewardCase;
+use sds_dqn::train::{DqnConfig, TickSeen, Trainer, macro_case};
 use sds_nn::Params;
 
 fn scenario() -> Scenario {
@@ -50,8 +51,8 @@ fn train_in(rooms: Vec<Vec<Arc<Recording>>>, cfg: DqnConfig, seed: u64) -> ((Vec
     ((bits, t.checkpoint()), contacts)
 }
 
-/// A ghost that starts on the dqn agent's spawn and moves `dir` 5 px per tick, so early moves
-/// touch it.
+/// A ghost that starts on the dqn agent's spawn and moves `dir` in 5 px grid moves (3 ticks
+/// each, 2 + 2 + 1 px), so early moves touch it.
 fn ghost(dir: GridMove) -> Arc<Recording> {
     let mut s = scenario();
     s.agents[0].kinematics = sds_core::dynamics::Kinematics::Grid { step: 5.0 };
@@ -175,4 +176,43 @@ fn the_improved_preset_is_the_documented_one() {
     let t = Trainer::new(&scenario(), Vec::new(), c, 0).unwrap();
     assert_eq!((t.spec().inputs(), t.net().mlp.param_count()), (123, 49_412));
     assert_eq!(DqnConfig::rich(600.0).features, sds_dqn::FeatureKind::Rich { k: 4 });
+}
+
+/// The eq. 22 case and the onset flag of a move whose ticks show `ticks`.
+fn check_macro(ticks: &[TickSeen], visited: bool, want: (RewardCase, bool)) {
+    assert_eq!(macro_case(ticks, visited), want, "{ticks:?}");
+}
+
+#[test]
+fn a_move_of_five_ticks_is_one_transition_with_one_eq22_case() {
+    let quiet = TickSeen::default();
+    let touch = TickSeen { touching: true, ..quiet };
+    let onset = TickSeen { onset: true, touching: true, ..quiet };
+    let wall = TickSeen { wall_blocked: true, ..quiet };
+    let goal = TickSeen { at_goal: true, ..quiet };
+    check_macro(&[quiet; 5], false, (RewardCase::Step, false));
+    check_macro(&[quiet; 5], true, (RewardCase::Visited, false));
+    // Touching someone on a middle tick only is still a move on an obstacle, with its onset.
+    check_macro(&[quiet, onset, touch, quiet, quiet], false, (RewardCase::Obstacle, true));
+    check_macro(&[quiet, quiet, quiet, quiet, wall], true, (RewardCase::Obstacle, false));
+    // Two onsets in one move are one penalty; the goal wins over a contact on the same move.
+    check_macro(&[onset, quiet, onset, quiet, quiet], false, (RewardCase::Obstacle, true));
+    check_macro(&[quiet, onset, goal], false, (RewardCase::Goal, true));
+}
+
+#[test]
+fn one_move_is_five_ticks_of_the_episode() {
+    let cfg = cfg_with(|c| c.max_steps = 30);
+    let t = Trainer::new(&scenario(), Vec::new(), cfg, 2).unwrap();
+    let g = t.evaluate(None).unwrap();
+    assert!(g.steps > 0);
+    if g.success {
+        assert!(g.ticks > 5 * (g.steps - 1) && g.ticks <= 5 * g.steps, "{g:?}");
+    } else {
+        assert_eq!(g.ticks, 5 * g.steps, "{g:?}");
+    }
+    // The move budget follows the time limit at 5 ticks per move: 250 s of paper_fig5 is
+    // 15,000 ticks, 3,000 moves.
+    assert_eq!(sds_dqn::train::move_budget(u64::MAX, &scenario(), 10.0), 3_000);
+    assert_eq!(sds_dqn::train::move_budget(u64::MAX, &scenario(), 1.0), 15_000);
 }

@@ -14,6 +14,9 @@ pub struct Greedy {
     reach: f64,
     socialize_distance: f64,
     radius: f64,
+    /// Which way the next step of marking time goes on the grid; alternated per decision, since
+    /// a grid move spans several ticks.
+    mark_left: bool,
 }
 
 impl Greedy {
@@ -45,6 +48,7 @@ impl Agent for Greedy {
             reach: config.rules.reach_distance,
             socialize_distance: config.rules.socialize_distance,
             radius: config.radius,
+            mark_left: false,
         })
     }
 
@@ -58,7 +62,8 @@ impl Agent for Greedy {
                 Kinematics::Unicycle => Action::stop(),
                 // A grid agent cannot stand still; it steps back and forth in place.
                 Kinematics::Grid(_) => {
-                    Action::grid(if obs.tick.is_multiple_of(2) { GridMove::Left } else { GridMove::Right })
+                    self.mark_left = !self.mark_left;
+                    Action::grid(if self.mark_left { GridMove::Left } else { GridMove::Right })
                 }
             };
         };

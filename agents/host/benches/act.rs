@@ -160,13 +160,15 @@ fn bench_native<A: Agent>(c: &mut Criterion, name: &str) {
 
 fn act(c: &mut Criterion) {
     let host = Host::new(HostConfig::default()).expect("engine builds");
-    for name in ["greedy", "example", "social", "rrt-mpc"] {
+    for name in ["greedy", "example", "social", "rrt-mpc", "orca", "social-force"] {
         bench_wasm(c, &host, name);
     }
     bench_native::<sds_greedy::Greedy>(c, "greedy");
     bench_native::<sds_example::Walker>(c, "example");
     bench_native::<sds_social::Social>(c, "social");
     bench_native::<sds_rrt_mpc::RrtMpc>(c, "rrt-mpc");
+    bench_native::<sds_orca::Orca>(c, "orca");
+    bench_native::<sds_social_force::SocialForce>(c, "social-force");
 }
 
 criterion_group!(benches, act);

@@ -191,7 +191,9 @@ fn summary(label: &str, mut times: Vec<f64>) -> f64 {
 fn main() {
     let ticks: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(900);
     let predictor = std::env::args().nth(2).unwrap_or_else(|| "cv".into());
-    let params = vec![("predictor".to_owned(), predictor.clone())];
+    // `PRESET=faithful` times the paper's MPC; the default is rrt-mpc's own (`social`).
+    let preset = std::env::var("PRESET").unwrap_or_else(|_| "social".into());
+    let params = vec![("predictor".to_owned(), predictor.clone()), ("preset".to_owned(), preset)];
     let assets: Vec<(String, Vec<u8>)> =
         std::env::args().skip(3).map(|path| (path.clone(), std::fs::read(&path).unwrap())).collect();
     println!("rrt-mpc ({predictor}), 11 others, {ticks} ticks after a {WARMUP}-tick warm-up");

@@ -147,7 +147,11 @@ fn check_world(options: &CheckOptions) -> (AgentConfig, Vec<OtherView>) {
 
 /// Loads `path` in a cache-less host and runs it; a load error is an `Err`, a fault is reported.
 pub fn check_agent(path: &Path, options: &CheckOptions) -> Result<CheckReport, HostError> {
-    let host = Host::new(HostConfig::default())?;
+    check_agent_with(&Host::new(HostConfig::default())?, path, options)
+}
+
+/// [`check_agent`] in the given host, whose compile cache then serves the check.
+pub fn check_agent_with(host: &Host, path: &Path, options: &CheckOptions) -> Result<CheckReport, HostError> {
     let plugin = host.load_file(path)?;
     let mut controller = plugin.controller(options.limits);
     let (config, others) = check_world(options);

@@ -7,14 +7,18 @@ use sds_core::agent::{
     Observation, Outcome,
 };
 use sds_core::dynamics::{Kinematics, validate_action};
-use wasmtime::component::ResourceTable;
-use wasmtime::{ResourceLimiter, Store, Trap};
+use wasmtime::component::{ResourceTable, ResourceTableError};
+use wasmtime::{Store, Trap};
 use wasmtime_wasi::p2::pipe::MemoryOutputPipe;
-use wasmtime_wasi::{Deterministic, HostMonotonicClock, HostWallClock, WasiCtx, WasiCtxBuilder, WasiCtxView, WasiView};
+use wasmtime_wasi::{Deterministic, HostWallClock, WasiCtx, WasiCtxBuilder, WasiCtxView, WasiView};
 
-use crate::bindings::{self, Agent, types};
+use crate::bindings::{Agent, types};
 use crate::convert;
 use crate::host::Plugin;
+use crate::sandbox::{
+    CapLimiter, MAX_COMPONENT_HANDLES, MAX_HOST_CALL_BYTES, MAX_HOST_RESOURCES, MAX_RANDOM_BYTES, charge_host_call,
+    prefix,
+};
 
 /// Per-agent budgets; the scenario may set them per agent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,7 +35,7 @@ pub struct Limits {
     pub init_deadline: Duration,
     /// Wall-clock backstop for each `act` call.
     pub act_deadline: Duration,
-    /// Log lines kept per agent until drained; later lines are counted, not kept.
+    /// Log lines kept per agent per episode (drained or not); later lines are counted, not kept.
     pub max_log_lines: usize,
     /// Longest kept log line in bytes; longer lines are cut.
     pub max_log_line: usize,
@@ -91,7 +95,8 @@ pub struct LogLine {
     pub message: String,
 }
 
-/// Stays at the Unix epoch: guests see no passing time.
+/// The wall clock stays at the Unix epoch: guests see no passing time. (The monotonic clock is
+/// the virtual one of `crate::sandbox`, which wasmtime-wasi's clock setting does not reach.)
 struct FrozenClock;
 
 impl HostWallClock for FrozenClock {
@@ -103,49 +108,19 @@ impl HostWallClock for FrozenClock {
     }
 }
 
-impl HostMonotonicClock for FrozenClock {
-    fn resolution(&self) -> u64 {
-        1_000_000_000
-    }
-    fn now(&self) -> u64 {
-        0
-    }
-}
-
-/// Memory limiter that remembers whether the guest ran into the cap.
-struct CapLimiter {
-    memory_bytes: usize,
-    hit_cap: bool,
-}
-
-/// Table elements a guest may have; far above what Rust guests use.
-const MAX_TABLE_ELEMENTS: usize = 100_000;
-
-impl ResourceLimiter for CapLimiter {
-    fn memory_growing(&mut self, _current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
-        if desired > self.memory_bytes {
-            self.hit_cap = true;
-            return Ok(false);
-        }
-        Ok(true)
-    }
-
-    fn table_growing(&mut self, _current: usize, desired: usize, _maximum: Option<usize>) -> wasmtime::Result<bool> {
-        Ok(desired <= MAX_TABLE_ELEMENTS)
-    }
-}
-
 /// What a store holds: the WASI context, the limiter and the guest's log lines.
 pub struct StoreState {
     wasi: WasiCtx,
-    table: ResourceTable,
+    pub(crate) table: ResourceTable,
     limiter: CapLimiter,
     stderr: MemoryOutputPipe,
     log: Vec<LogLine>,
     dropped_lines: u64,
     tick: Option<u64>,
     max_log_lines: usize,
-    max_log_line: usize,
+    pub(crate) max_log_line: usize,
+    /// The guest's virtual monotonic clock in nanoseconds (see `crate::sandbox`).
+    pub(crate) clock: u64,
 }
 
 /// Bytes of guest standard error kept per store (panic messages).
@@ -162,41 +137,34 @@ impl StoreState {
             .insecure_random(Deterministic::new(seed_bytes(seed, 0x1a5e)))
             .insecure_random_seed(u128::from(seed) << 64 | u128::from(seed.rotate_left(17)))
             .wall_clock(FrozenClock)
-            .monotonic_clock(FrozenClock)
+            .max_random_size(MAX_RANDOM_BYTES)
             .allow_tcp(false)
             .allow_udp(false)
             .allow_ip_name_lookup(false)
             .build();
+        let mut table = ResourceTable::new();
+        table.set_max_capacity(MAX_HOST_RESOURCES);
         Self {
             wasi,
-            table: ResourceTable::new(),
-            limiter: CapLimiter { memory_bytes: limits.memory_bytes, hit_cap: false },
+            table,
+            limiter: CapLimiter::new(limits.memory_bytes),
             stderr,
             log: Vec::new(),
             dropped_lines: 0,
             tick: None,
             max_log_lines: limits.max_log_lines,
             max_log_line: limits.max_log_line,
+            clock: 0,
         }
     }
 
-    fn push_line(&mut self, level: LogLevel, mut message: String) {
+    /// Keeps a line already cut to `max_log_line` bytes, or counts it as dropped.
+    pub(crate) fn push_line(&mut self, level: LogLevel, message: String) {
         if self.log.len() >= self.max_log_lines {
             self.dropped_lines += 1;
             return;
         }
-        truncate_utf8(&mut message, self.max_log_line);
         self.log.push(LogLine { tick: self.tick, level, message });
-    }
-}
-
-fn truncate_utf8(s: &mut String, max: usize) {
-    if s.len() > max {
-        let mut cut = max;
-        while !s.is_char_boundary(cut) {
-            cut -= 1;
-        }
-        s.truncate(cut);
     }
 }
 
@@ -223,18 +191,6 @@ impl WasiView for StoreState {
 
 impl types::Host for StoreState {}
 
-impl bindings::AgentImports for StoreState {
-    fn log(&mut self, level: types::LogLevel, message: String) {
-        let level = match level {
-            types::LogLevel::Debug => LogLevel::Debug,
-            types::LogLevel::Info => LogLevel::Info,
-            types::LogLevel::Warn => LogLevel::Warn,
-            types::LogLevel::Error => LogLevel::Error,
-        };
-        self.push_line(level, message);
-    }
-}
-
 /// A live sandbox: the store and the instance inside it.
 struct Live {
     store: Store<StoreState>,
@@ -252,6 +208,8 @@ pub struct WasmController {
     fault: Option<AgentFault>,
     kinematics: Kinematics,
     log: Vec<LogLine>,
+    /// Lines kept this episode, drained or not: the bound is per episode, not per drain.
+    kept_lines: usize,
     dropped_lines: u64,
     init_fuel_used: Option<u64>,
 }
@@ -291,6 +249,7 @@ impl WasmController {
             fault: None,
             kinematics: Kinematics::Unicycle,
             log: Vec::new(),
+            kept_lines: 0,
             dropped_lines: 0,
             init_fuel_used: None,
         }
@@ -317,7 +276,7 @@ impl WasmController {
         std::mem::take(&mut self.log)
     }
 
-    /// Log lines dropped because the bound [`Limits::max_log_lines`] was reached.
+    /// Log lines dropped so far (over every episode) because the bound [`Limits::max_log_lines`] was reached.
     pub fn dropped_log_lines(&self) -> u64 {
         self.dropped_lines
     }
@@ -331,10 +290,11 @@ impl WasmController {
     fn collect_log(&mut self) {
         if let Some(live) = &mut self.live {
             let state = live.store.data_mut();
-            let room = self.limits.max_log_lines.saturating_sub(self.log.len());
+            let room = self.limits.max_log_lines.saturating_sub(self.kept_lines);
             let take = state.log.len().min(room);
             self.dropped_lines += state.dropped_lines + (state.log.len() - take) as u64;
             state.dropped_lines = 0;
+            self.kept_lines += take;
             self.log.extend(state.log.drain(..take));
             state.log.clear();
         }
@@ -355,9 +315,9 @@ impl WasmController {
         let stderr = state.stderr.contents();
         let text = String::from_utf8_lossy(&stderr);
         for line in text.lines().filter(|l| !l.trim().is_empty()) {
-            if self.log.len() < self.limits.max_log_lines {
-                let mut message = line.to_owned();
-                truncate_utf8(&mut message, self.limits.max_log_line);
+            if self.kept_lines < self.limits.max_log_lines {
+                self.kept_lines += 1;
+                let message = prefix(line, self.limits.max_log_line).to_owned();
                 self.log.push(LogLine { tick: None, level: LogLevel::Stderr, message });
             } else {
                 self.dropped_lines += 1;
@@ -373,6 +333,23 @@ fn classify(agent: &str, limits: &Limits, state: &StoreState, error: &wasmtime::
         return AgentFault::new(
             FaultKind::Memory,
             format!("agent {agent} hit the memory cap of {} bytes during {during}", limits.memory_bytes),
+        );
+    }
+    // Wasmtime's error for a too large copy out of guest memory is a private type: match its text.
+    let text = format!("{error:#}");
+    if text.contains("fuel allocated for hostcalls") {
+        return AgentFault::new(
+            FaultKind::Memory,
+            format!(
+                "agent {agent} passed more than {MAX_HOST_CALL_BYTES} bytes to the host in one call during {during} \
+                 (a log line or debug drawing that large)"
+            ),
+        );
+    }
+    if error.downcast_ref::<ResourceTableError>().is_some() || text.contains("resource table has no free keys") {
+        return AgentFault::new(
+            FaultKind::Memory,
+            format!("agent {agent} held more than {MAX_HOST_RESOURCES} host resources at once during {during}"),
         );
     }
     let panic_line = panic_message(&state.stderr.contents());
@@ -441,10 +418,14 @@ impl Controller for WasmController {
         self.live = None;
         self.fault = None;
         self.init_fuel_used = None;
+        self.kept_lines = self.log.len();
         self.kinematics = config.kinematics;
 
         let mut store = Store::new(self.plugin.pre.engine(), StoreState::new(config.seed, &self.limits));
         store.limiter(|s| &mut s.limiter);
+        store.call_hook(charge_host_call);
+        store.set_hostcall_fuel(MAX_HOST_CALL_BYTES);
+        store.set_max_component_handles(MAX_COMPONENT_HANDLES);
         let fuel_set = store.set_fuel(self.limits.init_fuel);
         if let Err(e) = fuel_set {
             return Err(self.fail(AgentFault::new(FaultKind::Other, format!("{e:#}"))));

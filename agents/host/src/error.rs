@@ -27,6 +27,40 @@ pub enum HostError {
         /// What is missing or extra, for example "missing export `act`".
         missing: String,
     },
+    /// The component was built against another version of the interface.
+    #[error("agent {agent}: built for {found}, but this host speaks {host}; rebuild it against agents/wit of this version", host = crate::INTERFACE_VERSION)]
+    WrongVersion {
+        /// Agent name.
+        agent: String,
+        /// The version the component imports, such as `sds:agent@0.2.0`.
+        found: String,
+    },
+    /// The component imports an interface the sandbox does not offer.
+    #[error("agent {agent}: imports `{import}`, which the sandbox does not provide")]
+    UnknownImport {
+        /// Agent name.
+        agent: String,
+        /// The import, such as `wasi:http/types@0.2.0`.
+        import: String,
+    },
+    /// The component is larger than the host compiles.
+    #[error("agent {agent}: the component is {bytes} bytes, more than the limit of {max} bytes")]
+    TooLarge {
+        /// Agent name.
+        agent: String,
+        /// Its size.
+        bytes: u64,
+        /// The limit, [`crate::MAX_COMPONENT_BYTES`].
+        max: usize,
+    },
+    /// A load error of an agent file, naming the file.
+    #[error("{}: {error}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        error: Box<HostError>,
+    },
     /// Wasmtime could not compile or link the component.
     #[error("agent {agent}: {message}")]
     Compile {

@@ -7,10 +7,10 @@ use std::time::Duration;
 
 use sha2::{Digest, Sha256};
 use wasmtime::component::types::ComponentItem;
-use wasmtime::component::{Component, HasSelf, Linker};
+use wasmtime::component::{Component, Linker};
 use wasmtime::{Config, Engine};
 
-use crate::bindings::{Agent, AgentPre};
+use crate::bindings::AgentPre;
 use crate::controller::{Limits, StoreState, WasmController};
 use crate::error::HostError;
 
@@ -129,6 +129,10 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// Largest component the host compiles. Compile time grows with size (an 18 MB Python agent takes
+/// about 15 s the first time), so this bounds the work a stranger's file can ask of the host.
+pub const MAX_COMPONENT_BYTES: usize = 64 << 20;
+
 /// Component-model binary: magic, then version 0x0d and layer 1.
 const COMPONENT_HEADER: [u8; 8] = [0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00];
 
@@ -145,8 +149,10 @@ impl Host {
         let engine = Engine::new(&wasm).map_err(|e| HostError::Engine(e.to_string()))?;
 
         let mut linker = Linker::new(&engine);
-        wasmtime_wasi::p2::add_to_linker_sync(&mut linker).map_err(|e| HostError::Engine(e.to_string()))?;
-        Agent::add_to_linker::<_, HasSelf<_>>(&mut linker, |s| s).map_err(|e| HostError::Engine(e.to_string()))?;
+        let engine_error = |e: wasmtime::Error| HostError::Engine(e.to_string());
+        wasmtime_wasi::p2::add_to_linker_sync(&mut linker).map_err(engine_error)?;
+        crate::sandbox::add_virtual_clock(&mut linker).map_err(engine_error)?;
+        crate::sandbox::add_log(&mut linker).map_err(engine_error)?;
 
         let mut hasher = ShaHasher(Sha256::new());
         std::hash::Hash::hash(&engine.precompile_compatibility_hash(), &mut hasher);
@@ -164,18 +170,48 @@ impl Host {
         }
     }
 
-    /// Reads and loads an agent file; the file name (without extension) becomes its name.
+    /// True when loading these bytes will read a compiled artifact from the cache instead of compiling.
+    pub fn is_cached(&self, bytes: &[u8]) -> bool {
+        let hash = hex(&Sha256::digest(bytes));
+        self.config.cache_dir.as_ref().is_some_and(|dir| dir.join(format!("{hash}-{}.cwasm", self.compat)).is_file())
+    }
+
+    /// Reads and loads an agent file; the file name (without extension) becomes its name, and a
+    /// load error names the file.
     pub fn load_file(&self, path: &Path) -> Result<Plugin, HostError> {
-        let bytes = std::fs::read(path).map_err(|source| HostError::Read { path: path.to_owned(), source })?;
+        use std::io::Read as _;
+        let in_file = |error: HostError| HostError::File { path: path.to_owned(), error: Box::new(error) };
+        let read_error = |source| HostError::Read { path: path.to_owned(), source };
         let name =
             path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| path.display().to_string());
-        self.load(&name, &bytes)
+        // A FIFO or a device would block or never end: checked before opening (opening a FIFO
+        // for reading waits for a writer) and again on the opened file (it may have been swapped
+        // in between); a file that grows after the size check is still read no further than the
+        // limit.
+        let not_regular = || read_error(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file"));
+        if !std::fs::metadata(path).map_err(read_error)?.is_file() {
+            return Err(not_regular());
+        }
+        let file = std::fs::File::open(path).map_err(read_error)?;
+        let meta = file.metadata().map_err(read_error)?;
+        if !meta.is_file() {
+            return Err(not_regular());
+        }
+        if meta.len() > MAX_COMPONENT_BYTES as u64 {
+            return Err(in_file(HostError::TooLarge { agent: name, bytes: meta.len(), max: MAX_COMPONENT_BYTES }));
+        }
+        let mut bytes = Vec::with_capacity(meta.len() as usize);
+        file.take(MAX_COMPONENT_BYTES as u64 + 1).read_to_end(&mut bytes).map_err(read_error)?;
+        self.load(&name, &bytes).map_err(in_file)
     }
 
     /// Loads component bytes: checks the header and the world, compiles or reads the cache, and
     /// pre-instantiates against the sandbox linker.
     pub fn load(&self, name: &str, bytes: &[u8]) -> Result<Plugin, HostError> {
         let agent = name.to_owned();
+        if bytes.len() > MAX_COMPONENT_BYTES {
+            return Err(HostError::TooLarge { agent, bytes: bytes.len() as u64, max: MAX_COMPONENT_BYTES });
+        }
         if bytes.len() < 8 || bytes[..4] != COMPONENT_HEADER[..4] {
             return Err(HostError::NotWasm { agent });
         }
@@ -184,19 +220,22 @@ impl Host {
         }
         let hash = hex(&Sha256::digest(bytes));
         let component = self.compile(name, bytes, &hash)?;
-        let interface_version = check_world(&self.engine, name, &component)?;
-        let instance_pre = self
-            .linker
-            .instantiate_pre(&component)
-            .map_err(|e| HostError::WrongWorld { agent: agent.clone(), missing: format!("{e:#}") })?;
+        // Most telling first: another interface version explains every other mismatch, and an
+        // import the sandbox lacks explains a refusal better than the exports it then misses.
+        let interface_version = check_version(&self.engine, name, &component)?;
+        let instance_pre = self.linker.instantiate_pre(&component).map_err(|e| unlinkable(&agent, &e))?;
+        check_world(&self.engine, name, &component)?;
         let pre = AgentPre::new(instance_pre)
             .map_err(|e| HostError::WrongWorld { agent: agent.clone(), missing: format!("{e:#}") })?;
         Ok(Plugin { name: name.into(), pre, epoch_tick: self.config.epoch_tick, interface_version, hash: hash.into() })
     }
 
     fn compile(&self, name: &str, bytes: &[u8], hash: &str) -> Result<Component, HostError> {
-        let compile_error =
-            |e: wasmtime::Error| HostError::Compile { agent: name.to_owned(), message: format!("{e:#}") };
+        // One line: wasmtime's cause chain, joined.
+        let compile_error = |e: wasmtime::Error| HostError::Compile {
+            agent: name.to_owned(),
+            message: lower_first(&format!("{e:#}").replace('\n', " ")),
+        };
         let Some(dir) = &self.config.cache_dir else {
             self.counters.misses.fetch_add(1, Ordering::Relaxed);
             return Component::new(&self.engine, bytes).map_err(compile_error);
@@ -234,8 +273,22 @@ fn deserialize_cached(engine: &Engine, path: &Path) -> wasmtime::Result<Componen
 /// The exports the `sds:agent/agent` world requires.
 const REQUIRED_EXPORTS: [&str; 3] = ["init", "act", "end-episode"];
 
-/// Checks exports and imports against the world; returns the interface version it imports.
-fn check_world(engine: &Engine, name: &str, component: &Component) -> Result<Option<String>, HostError> {
+/// The interface version the component imports, refused when it is not the host's.
+fn check_version(engine: &Engine, name: &str, component: &Component) -> Result<Option<String>, HostError> {
+    let ty = component.component_type();
+    let version = ty
+        .imports(engine)
+        .find_map(|(import, _)| import.strip_prefix("sds:agent/types@").map(|v| format!("sds:agent@{v}")));
+    match version {
+        Some(found) if found != crate::INTERFACE_VERSION => {
+            Err(HostError::WrongVersion { agent: name.to_owned(), found })
+        }
+        version => Ok(version),
+    }
+}
+
+/// Checks exports and imports against the world.
+fn check_world(engine: &Engine, name: &str, component: &Component) -> Result<(), HostError> {
     let ty = component.component_type();
     let exports: Vec<(String, bool)> = ty
         .exports(engine)
@@ -249,25 +302,41 @@ fn check_world(engine: &Engine, name: &str, component: &Component) -> Result<Opt
             Some(_) => {}
         }
     }
-    let mut version = None;
     for (import, _) in ty.imports(engine) {
-        if import == "log" || import.starts_with("wasi:") {
-            continue;
-        }
-        if let Some(v) = import.strip_prefix("sds:agent/types@") {
-            version = Some(format!("sds:agent@{v}"));
+        if import == "log" || import.starts_with("wasi:") || import.starts_with("sds:agent/types@") {
             continue;
         }
         problems.push(format!("imports `{import}`, which the sandbox does not provide"));
     }
     if problems.is_empty() {
-        Ok(version)
+        Ok(())
     } else {
         let found: Vec<&str> = exports.iter().map(|(n, _)| n.as_str()).collect();
         Err(HostError::WrongWorld {
             agent: name.to_owned(),
             missing: format!("{} (it exports: {})", problems.join(", "), found.join(", ")),
         })
+    }
+}
+
+/// Lower-cases the first letter, for messages built from wasmtime's text.
+fn lower_first(s: &str) -> String {
+    let mut chars = s.chars();
+    chars.next().map(|c| c.to_lowercase().chain(chars).collect()).unwrap_or_default()
+}
+
+/// The linker's refusal as one line: which import the sandbox lacks, when wasmtime says.
+fn unlinkable(agent: &str, error: &wasmtime::Error) -> HostError {
+    let text = format!("{error:#}");
+    // Wasmtime says "component imports instance `wasi:http/types@0.2.0`, but a matching
+    // implementation was not found in the linker"; the name between the first backticks is the news.
+    let named = text.split('`').nth(1).filter(|_| text.contains("not found in the linker"));
+    match named {
+        Some(import) => HostError::UnknownImport { agent: agent.to_owned(), import: import.to_owned() },
+        None => HostError::WrongWorld {
+            agent: agent.to_owned(),
+            missing: text.lines().next().unwrap_or_default().to_owned(),
+        },
     }
 }
 

@@ -12,11 +12,16 @@ mod controller;
 mod convert;
 mod error;
 mod host;
+mod sandbox;
 
-pub use check::{CheckOptions, CheckReport, check_agent};
+pub use check::{CheckOptions, CheckReport, check_agent, check_agent_with};
 pub use controller::{Limits, LogLevel, LogLine, WasmController};
 pub use error::HostError;
-pub use host::{CacheStats, Host, HostConfig, Plugin};
+pub use host::{CacheStats, Host, HostConfig, MAX_COMPONENT_BYTES, Plugin};
+pub use sandbox::{
+    HOST_CALL_FUEL, MAX_COMPONENT_HANDLES, MAX_HOST_CALL_BYTES, MAX_HOST_RESOURCES, MAX_INSTANCES, MAX_MEMORIES,
+    MAX_RANDOM_BYTES, MAX_TABLE_ELEMENTS, MAX_TABLES,
+};
 
 /// The interface this host speaks: the WIT package of `agents/wit/agent.wit`.
 pub const INTERFACE_VERSION: &str = "sds:agent@0.1.0";

@@ -12,7 +12,7 @@ use sds_nn::Rng;
 const SCENARIO: &str = r#"
 name = "dqn_agreement"
 map = "three_rooms"
-time_limit = 3.0
+time_limit = 12.0           # 720 ticks: 144 moves of 5 ticks
 
 [[agents]]
 name = "dqn"
@@ -37,7 +37,8 @@ spawn = { at = [500, 60] }
 "#;
 
 /// Runs the wasm agent (slot 0) beside two greedy walkers and checks every move against native
-/// inference; returns how many moves were compared.
+/// inference; returns how many moves were compared. Agents are asked only when they await a
+/// decision, as `Episode::tick` does, so the dqn agent decides once per 5-tick move.
 fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize {
     let spec =
         FeatureSpec { kind, width: 600.0, height: 600.0, pm_scale: 400.0, neighbour_range: 100.0, position_cells };
@@ -74,7 +75,7 @@ fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize
     while !episode.is_done() && episode.world.is_running(0) {
         let answers: Vec<_> = (0..episode.world.live.len())
             .map(|slot| {
-                episode.world.is_running(slot).then(|| {
+                episode.world.awaits_decision(slot).then(|| {
                     let obs = episode.world.observe(slot, &episode.config, Vec::new());
                     if slot == 0 {
                         let others: Vec<(u32, [f64; 2])> =
@@ -84,6 +85,7 @@ fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize
                         let wasm = controllers[slot].act(&obs).expect("the dqn agent acts");
                         assert_eq!(wasm.action, native, "tick {}", obs.tick);
                         compared += 1;
+                        moves += 1;
                         Ok(wasm)
                     } else {
                         controllers[slot].act(&obs)
@@ -91,7 +93,6 @@ fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize
                 })
             })
             .collect();
-        moves += 1;
         episode.step_with(&answers);
     }
     compared

@@ -136,12 +136,13 @@ fn check_agreement(scenario_text: &str, bytes: Vec<u8>) {
     for (robot, out) in seen.iter() {
         observe(&mut history, robot, radius);
         let drawn: Vec<_> = out.debug.iter().filter(|p| p.label == "prediction").collect();
-        // The planner predicts only once it has a path (it draws nothing before): skipping a
-        // prediction here too keeps the two predictors' caches in step.
+        // The planner predicts every tick (standing neighbours shape its global path) but draws
+        // its forecasts only once it has a path: predicting here every tick too keeps the two
+        // predictors' caches in step.
+        let mut expected = native.predict(&history, 60);
         if drawn.is_empty() {
             continue;
         }
-        let mut expected = native.predict(&history, 60);
         let me = P2::new(robot.pose.x, robot.pose.y);
         expected.sort_by(|a, b| {
             let da = a.positions.first().map_or(f64::INFINITY, |p| p.dist(me));

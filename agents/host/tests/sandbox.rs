@@ -9,7 +9,7 @@ use sds_core::agent::{AgentConfig, AgentFault, Controller, FaultKind, Observatio
 use sds_core::dynamics::{Action, DT, Kinematics, Pose, Vec2, free_motion};
 use sds_core::goal::{Goal, GoalKind, GoalRules};
 use sds_core::map::{Gem, GemColor, Map, Rect};
-use sds_host::{CheckOptions, Host, HostConfig, HostError, Limits, LogLevel, Plugin};
+use sds_host::{CheckOptions, Host, HostConfig, HostError, Limits, LogLevel, Plugin, WasmController};
 
 /// One host for the whole test binary, so each component compiles once.
 fn host() -> &'static Host {
@@ -95,8 +95,12 @@ struct Run {
 
 /// A small episode loop over the `Controller` trait: faulted agents stay where they are.
 fn run(specs: &[Spec], seed: u64, ticks: u64, limits: Limits) -> Run {
-    let mut controllers: Vec<Box<dyn Controller>> =
-        specs.iter().map(|s| Box::new(plugin(s.plugin).controller(limits)) as Box<dyn Controller>).collect();
+    run_logged(specs, seed, ticks, limits).0
+}
+
+/// [`run`], and the log of the first agent.
+fn run_logged(specs: &[Spec], seed: u64, ticks: u64, limits: Limits) -> (Run, Vec<sds_host::LogLine>) {
+    let mut controllers: Vec<WasmController> = specs.iter().map(|s| plugin(s.plugin).controller(limits)).collect();
     let configs: Vec<AgentConfig> =
         specs.iter().enumerate().map(|(i, s)| agent_config(i as u32, s, seed + i as u64)).collect();
     let mut poses: Vec<Pose> = specs.iter().map(|s| s.start).collect();
@@ -152,7 +156,7 @@ fn run(specs: &[Spec], seed: u64, ticks: u64, limits: Limits) -> Run {
         c.end_episode(if out.faults[i].is_some() { Outcome::Fault } else { Outcome::Timeout });
     }
     out.poses = poses;
-    out
+    (out, controllers[0].drain_log())
 }
 
 /// Hostile `mode` from tick 3 next to a greedy and an example agent, run twice: it faults at
@@ -178,7 +182,113 @@ fn check_fault(mode: &str, kind: FaultKind, limits: Limits) {
     assert_eq!(first.poses[0].position(), Vec2::new(101.5, 100.0));
     if kind != FaultKind::Deadline {
         assert_eq!(run(&specs, 42, 12, limits), first, "{mode}: same result every run");
+        // The others answer exactly as beside an agent that panics at the same tick: the hole
+        // cost them nothing, not even fuel.
+        let mut panics = specs;
+        panics[0] = spec("hostile", &[("mode", "panic"), ("tick", "3")], GoalKind::BlueGem, 100.0, 100.0);
+        let reference = run(&panics, 42, 12, limits);
+        assert_eq!(first.actions[1..], reference.actions[1..], "{mode}: the others' answers");
+        assert_eq!(first.poses, reference.poses, "{mode}: every pose");
     }
+}
+
+/// Hostile `mode` (from tick 3, or in init) is neutralised: nobody faults, the episode is the one
+/// of the `walk` mode bit for bit (the hostile agent's own fuel aside, since host calls cost
+/// fuel), the same on every run; returns the hostile agent's log.
+fn check_neutralised(mode: &str) -> Vec<sds_host::LogLine> {
+    let specs = |m: &str| {
+        [
+            spec("hostile", &[("mode", m), ("tick", "3")], GoalKind::BlueGem, 100.0, 100.0),
+            spec("greedy", &[], GoalKind::BlueGem, 100.0, 300.0),
+            spec("example", &[], GoalKind::BlueGem, 50.0, 200.0),
+        ]
+    };
+    let (hostile, log) = run_logged(&specs(mode), 42, 12, limits());
+    let walk = run(&specs("walk"), 42, 12, limits());
+    assert_eq!(hostile.faults, vec![None, None, None], "{mode}: nobody faults");
+    assert_eq!(hostile.actions[1..], walk.actions[1..], "{mode}: the others' answers");
+    assert_eq!(hostile.poses, walk.poses, "{mode}: every pose");
+    let moves = |r: &Run| r.actions[0].iter().map(|(t, a, _)| (*t, *a)).collect::<Vec<_>>();
+    assert_eq!(moves(&hostile), moves(&walk), "{mode}: walks like walk");
+    let (again, log_again) = run_logged(&specs(mode), 42, 12, limits());
+    assert_eq!((again, &log_again), (hostile, &log), "{mode}: same result and log every run");
+    log
+}
+
+/// Lines of `log` that contain `needle`, with their ticks.
+fn lines_with(log: &[sds_host::LogLine], needle: &str) -> Vec<(Option<u64>, String)> {
+    log.iter().filter(|l| l.message.contains(needle)).map(|l| (l.tick, l.message.clone())).collect()
+}
+
+#[test]
+fn a_sleep_in_act_returns_at_once_on_the_virtual_clock() {
+    let log = check_neutralised("sleep");
+    // The guest's clock moved by exactly what it slept, once per tick from tick 3.
+    let slept: Vec<_> = (3..12).map(|t| (Some(t), "slept 20s".to_owned())).collect();
+    assert_eq!(lines_with(&log, "slept"), slept);
+}
+
+#[test]
+fn a_sleep_in_init_returns_at_once_on_the_virtual_clock() {
+    let log = check_neutralised("init-sleep");
+    assert_eq!(lines_with(&log, "slept"), vec![(None, "slept 20s".to_owned())]);
+}
+
+#[test]
+fn waiting_on_a_clock_pollable_returns_at_once() {
+    let log = check_neutralised("poll");
+    // `poll` and `block` on the same hour-long pollable: the clock moved to its deadline once.
+    let waited: Vec<_> = (3..12).map(|t| (Some(t), "waited 3600s".to_owned())).collect();
+    assert_eq!(lines_with(&log, "waited"), waited);
+}
+
+#[test]
+fn a_flood_of_long_log_lines_is_cut_and_bounded() {
+    let log = check_neutralised("log-spam");
+    // 1000 lines of 64 KiB per tick: every kept line is cut to 1 KiB, and at most 1000 are kept
+    // in the episode.
+    let spam: Vec<_> = log.iter().filter(|l| l.level == LogLevel::Warn).collect();
+    assert_eq!(spam.len(), 1000 - 1, "one line went to the init message");
+    assert!(spam.iter().all(|l| l.tick == Some(3) && l.message.len() == 1024));
+    let kept: usize = log.iter().map(|l| l.message.len()).sum();
+    assert!(kept <= Limits::default().max_log_lines * Limits::default().max_log_line, "{kept} bytes kept");
+}
+
+#[test]
+fn floods_of_stdout_and_stderr_are_dropped() {
+    let log = check_neutralised("stdio-flood");
+    let kept: usize = log.iter().filter(|l| l.level == LogLevel::Stderr).map(|l| l.message.len()).sum();
+    assert!(kept <= 16 * 1024, "{kept} bytes of stderr kept");
+}
+
+#[test]
+fn sleeping_forever_in_act_returns_at_once_at_the_end_of_time() {
+    let log = check_neutralised("sleep-forever");
+    // The clock saturates at u64::MAX nanoseconds after the first sleep and stays there.
+    let mut slept = vec![(Some(3), "slept 18446744073.709551615s".to_owned())];
+    slept.extend((4..12).map(|t| (Some(t), "slept 0ns".to_owned())));
+    assert_eq!(lines_with(&log, "slept"), slept);
+}
+
+#[test]
+fn sleeping_forever_in_init_returns_at_once_at_the_end_of_time() {
+    let log = check_neutralised("init-sleep-forever");
+    assert_eq!(lines_with(&log, "slept"), vec![(None, "slept 18446744073.709551615s".to_owned())]);
+}
+
+#[test]
+fn a_log_line_larger_than_a_host_call_may_carry_is_a_memory_fault() {
+    check_fault("log-flood", FaultKind::Memory, limits());
+}
+
+#[test]
+fn asking_the_host_for_endless_random_bytes_is_a_fault() {
+    check_fault("random-flood", FaultKind::Other, limits());
+}
+
+#[test]
+fn leaking_host_resources_is_a_memory_fault() {
+    check_fault("resource-leak", FaultKind::Memory, limits());
 }
 
 fn limits() -> Limits {
@@ -409,4 +519,99 @@ fn social_agents_run_in_the_sandbox_without_faults() {
     let run = run(&specs, 5, 60, limits());
     assert_eq!(run.faults, vec![None, None, None]);
     assert!(run.actions.iter().all(|a| a.len() == 60));
+}
+
+/// A component that only imports these instances, enough to reach the host's checks: the
+/// `sds:agent/types` ones empty (as the real one is, types only), the others with a function
+/// `handle`, so the linker has something to look for.
+fn importing(names: &[&str]) -> Vec<u8> {
+    let mut types = wasm_encoder::ComponentTypeSection::new();
+    types.instance(&wasm_encoder::InstanceType::new());
+    let mut with_func = wasm_encoder::InstanceType::new();
+    with_func
+        .ty()
+        .function()
+        .async_(false)
+        .params(std::iter::empty::<(&str, wasm_encoder::ComponentValType)>())
+        .result(None);
+    with_func.export("handle", wasm_encoder::ComponentTypeRef::Func(0));
+    types.instance(&with_func);
+    let mut imports = wasm_encoder::ComponentImportSection::new();
+    for name in names {
+        let ty = if name.starts_with("sds:agent/types@") { 0 } else { 1 };
+        imports.import(*name, wasm_encoder::ComponentTypeRef::Instance(ty));
+    }
+    let mut component = wasm_encoder::Component::new();
+    component.section(&types).section(&imports);
+    component.finish()
+}
+
+/// Writes `bytes` to `bad.wasm`, loads it and checks it, and returns the one line both say.
+fn check_bad_file(bytes: &[u8], needles: &[&str]) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("bad.wasm");
+    std::fs::write(&path, bytes).expect("write");
+    let loaded = host().load_file(&path).expect_err("refused").to_string();
+    let checked = sds_host::check_agent(&path, &CheckOptions::default()).expect_err("refused").to_string();
+    assert_eq!(loaded, checked, "load and check say the same");
+    assert_eq!(loaded.lines().count(), 1, "one line: {loaded}");
+    assert!(loaded.starts_with(&path.display().to_string()), "names the file: {loaded}");
+    for needle in needles {
+        assert!(loaded.contains(needle), "{needle:?} in {loaded}");
+    }
+}
+
+#[test]
+fn a_file_that_is_not_webassembly_is_refused_in_one_line() {
+    check_bad_file(b"#!/bin/sh\necho hello\n", &["not a webassembly file"]);
+}
+
+#[test]
+fn a_core_module_is_refused_in_one_line() {
+    check_bad_file(b"\0asm\x01\0\0\0", &["core webassembly module, not a component", "wasm32-wasip2"]);
+}
+
+#[test]
+fn a_damaged_component_is_refused_in_one_line() {
+    let mut bytes = sds_bundled::bundled("greedy").expect("built").to_vec();
+    bytes.truncate(bytes.len() / 2);
+    check_bad_file(&bytes, &["agent bad:"]);
+}
+
+#[test]
+fn a_component_of_another_interface_version_is_refused_naming_both() {
+    let bytes = importing(&["sds:agent/types@0.2.0", "wasi:http/types@0.2.0"]);
+    check_bad_file(&bytes, &["built for sds:agent@0.2.0", "this host speaks sds:agent@0.1.0"]);
+}
+
+#[test]
+fn a_component_importing_what_the_sandbox_lacks_is_refused_naming_the_import() {
+    let bytes = importing(&["sds:agent/types@0.1.0", "wasi:http/types@0.2.0"]);
+    check_bad_file(&bytes, &["imports `wasi:http/types@0.2.0`, which the sandbox does not provide"]);
+    check_bad_file(&importing(&["evil:net/socket"]), &["imports `evil:net/socket`"]);
+}
+
+#[test]
+fn a_component_larger_than_the_limit_is_refused_before_compiling() {
+    let mut bytes = vec![0u8; sds_host::MAX_COMPONENT_BYTES + 1];
+    bytes[..8].copy_from_slice(&[0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00]);
+    let limit = sds_host::MAX_COMPONENT_BYTES.to_string();
+    check_bad_file(&bytes, &["is 67108865 bytes, more than the limit of", &limit]);
+}
+
+#[test]
+fn fifos_devices_and_directories_are_refused_without_reading() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fifo = dir.path().join("agent.wasm");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status().expect("mkfifo is needed for this test");
+    assert!(made.success(), "mkfifo failed");
+    let zero = dir.path().join("zero.wasm");
+    std::os::unix::fs::symlink("/dev/zero", &zero).expect("symlink");
+    // Each would block (a FIFO waits for a writer) or never end (/dev/zero) if it were read.
+    for path in [fifo.as_path(), zero.as_path(), dir.path()] {
+        let loaded = host().load_file(path).expect_err("refused").to_string();
+        let checked = sds_host::check_agent(path, &CheckOptions::default()).expect_err("refused").to_string();
+        assert_eq!(loaded, checked, "load and check say the same");
+        assert!(loaded.contains("not a regular file") && loaded.contains(&path.display().to_string()), "{loaded}");
+    }
 }

@@ -71,6 +71,11 @@ pub struct Keyboard {
     /// In exact mode: which of forward, back, left, right are held.
     held: [bool; 4],
     last_grid: Option<GridMove>,
+    /// Which way the next step of marking time goes; alternated per move, not per tick,
+    /// because a grid move spans several ticks.
+    mark_left: bool,
+    /// Tick of the previous decision, so a grid agent's key timers run for every tick of a move.
+    last_tick: Option<u64>,
 }
 
 impl Keyboard {
@@ -178,14 +183,16 @@ impl Keyboard {
         self.last_grid = None;
     }
 
-    /// The grid move for this tick: the held direction, or marking time.
-    fn grid_action(&mut self, tick: u64) -> GridMove {
+    /// The grid move for this decision: the held direction, or marking time.
+    fn grid_action(&mut self) -> GridMove {
         let holding =
             if self.exact { self.held.iter().any(|h| *h) } else { self.speed_hold > 0 || self.turn_ticks > 0 };
         match self.last_grid {
             Some(m) if holding => m,
-            _ if tick.is_multiple_of(2) => GridMove::Left,
-            _ => GridMove::Right,
+            _ => {
+                self.mark_left = !self.mark_left;
+                if self.mark_left { GridMove::Left } else { GridMove::Right }
+            }
         }
     }
 }
@@ -210,11 +217,19 @@ impl Agent for Keyboard {
     }
 
     fn act(&mut self, obs: &Observation) -> Action {
-        let (v_p, v_r) = self.step(&obs.keys);
         if self.grid {
-            // In grid mode, key timers still run through `step`; the move follows the last arrow.
-            Action::grid(self.grid_action(obs.tick))
+            // A grid agent is asked once per move, which spans several ticks: the key timers run
+            // through `step` for each tick since the last decision (the keys of the move come
+            // last, so they count as fresh), and the move follows the last arrow.
+            let elapsed = self.last_tick.map_or(1, |t| obs.tick.saturating_sub(t).max(1));
+            self.last_tick = Some(obs.tick);
+            for _ in 1..elapsed {
+                self.step(&[]);
+            }
+            self.step(&obs.keys);
+            Action::grid(self.grid_action())
         } else {
+            let (v_p, v_r) = self.step(&obs.keys);
             Action::unicycle(v_p, v_r)
         }
     }

@@ -7,12 +7,14 @@
 
 pub mod geometry;
 pub mod mpc;
+pub mod oracle;
 pub mod predict;
 pub mod rng;
 pub mod rrt_star;
 pub mod visibility;
 
 pub use geometry::{Obstacles, P2, Rect};
-pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, State};
+pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, Proxemics, Separation, State};
+pub use oracle::Oracle;
 pub use predict::{ConstantVelocity, History, Prediction, Predictor, Seen, SocialGoal, predictor_by_name};
 pub use rrt_star::{RrtConfig, RrtPath, RrtStar};

@@ -1,14 +1,24 @@
 //! Model predictive control with the paper's cost (eq. 12-17), solved by sequential convex
-//! programming with clarabel.
+//! programming with clarabel, in two presets: the paper's (`faithful`) and one that keeps
+//! personal space (`social`).
 //!
 //! The decision is `T` action pairs, each held for `step` ticks. Each SCP iteration linearises the
-//! unicycle rollout around the current plan, takes the tracking term exactly (Gauss-Newton), the
-//! sigmoid collision terms to first order plus their convex curvature, adds a trust region and
-//! linearised "no closer to the wall than r + margin" half-planes, and solves the QP. A step is
-//! kept only when the true cost (plus a heavy penalty on wall violations) goes down.
+//! unicycle rollout around the current plan (a dense nalgebra Jacobian), takes the tracking term
+//! exactly (Gauss-Newton), the sigmoid collision terms to first order plus their convex curvature,
+//! adds a trust region and linearised "no closer to the wall than r + margin" half-planes, and
+//! solves the QP. A step is kept only when the true cost (plus a heavy penalty on wall
+//! violations) goes down.
+//!
+//! The social preset adds, for every predicted neighbour over the whole horizon, linearised
+//! separating half-planes "stay `margin` beyond contact" with one penalised slack per neighbour
+//! (so the QP is always feasible and the violation it cannot avoid is as small as possible), an
+//! asymmetric proxemic Gaussian cost (wider in the other's direction of travel), stop and
+//! reverse plans among the SCP's starts (yielding is a legal action), and a safety filter that
+//! replaces a first action leading into contact by the safest of a few held primitives.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use nalgebra::{DMatrix, DVector};
 
 use crate::geometry::{Obstacles, P2};
 use crate::predict::{Prediction, wrap_degrees};
@@ -58,10 +68,63 @@ pub struct MpcConfig {
     pub trust: f64,
     /// At most this many other agents enter the cost (the nearest).
     pub max_agents: usize,
+    /// Separation from predicted neighbours as constraints (`None` in the faithful preset).
+    pub separation: Option<Separation>,
+    /// The personal-space cost (`None` in the faithful preset).
+    pub proxemics: Option<Proxemics>,
+    /// Replace a first action that leads into contact by the safest held primitive.
+    pub safety_filter: bool,
+}
+
+/// Linearised separating half-planes between the plan and each predicted neighbour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Separation {
+    /// Gap kept beyond contact at the first tick from someone walking at `walking_speed` or
+    /// faster, pixels.
+    pub margin: f64,
+    /// Gap added by the end of the horizon for such a walker, pixels: forecasts grow less
+    /// certain with time.
+    pub growth: f64,
+    /// Gap kept from someone predicted to stand still, pixels. The margin and its growth cover
+    /// forecast error, which scales with how fast the other moves: a standing person's forecast
+    /// is nearly exact, and a full margin against one who stands beside a passage leaves no
+    /// way through at all.
+    pub standing_margin: f64,
+    /// Predicted speed (px/tick) from which the full `margin` and `growth` apply; below it they
+    /// shrink linearly towards `standing_margin`.
+    pub walking_speed: f64,
+    /// Cost per pixel of slack, the exact penalty that keeps the QP feasible.
+    pub slack_weight: f64,
+    /// Ticks between two constrained ticks (the first tick is always constrained).
+    pub stride: usize,
+    /// A neighbour enters a tick's constraints when its predicted centre is within the required
+    /// gap plus this many pixels of the plan there.
+    pub range: f64,
+}
+
+/// An asymmetric Gaussian around each predicted neighbour (Kirby's proxemic model), wider ahead
+/// of where it walks than beside or behind it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Proxemics {
+    /// Peak cost per constrained tick.
+    pub weight: f64,
+    /// Standard deviation ahead of the neighbour, pixels.
+    pub front: f64,
+    /// Beside it.
+    pub side: f64,
+    /// Behind it.
+    pub back: f64,
 }
 
 impl Default for MpcConfig {
     fn default() -> Self {
+        Self::faithful()
+    }
+}
+
+impl MpcConfig {
+    /// The paper's formulation: T = 5 steps of 12 ticks, Q_c = 5, κ = 1, sigmoid costs only.
+    pub fn faithful() -> Self {
         Self {
             horizon: 5,
             step: 12,
@@ -74,7 +137,41 @@ impl Default for MpcConfig {
             iterations: 4,
             trust: 1.0,
             max_agents: 11,
+            separation: None,
+            proxemics: None,
+            safety_filter: false,
         }
+    }
+
+    /// The personal-space preset: 10 steps of 6 ticks (the predictor's 10-step forecast),
+    /// separation constraints, the proxemic cost and the safety filter.
+    pub fn social() -> Self {
+        Self {
+            horizon: 10,
+            step: 6,
+            // Tuned on the validation rooms (docs/RESULTS.md): 3.3 times the paper's pull along
+            // the path, 6 px of gap from a walker growing to 10 px, 2 px from someone standing,
+            // a light proxemic cost.
+            w_track: 0.01,
+            w_smooth: 0.02,
+            separation: Some(Separation {
+                margin: 6.0,
+                growth: 4.0,
+                standing_margin: 2.0,
+                walking_speed: 1.0,
+                slack_weight: 200.0,
+                stride: 3,
+                range: 30.0,
+            }),
+            proxemics: Some(Proxemics { weight: 0.5, front: 40.0, side: 24.0, back: 18.0 }),
+            safety_filter: true,
+            ..Self::faithful()
+        }
+    }
+
+    /// Ticks the plan covers: `horizon · step`.
+    pub fn horizon_ticks(&self) -> usize {
+        self.horizon.max(1) * self.step.max(1)
     }
 }
 
@@ -88,6 +185,8 @@ pub enum MpcStatus {
     },
     /// The solver failed and the initial plan was unsafe: brake and turn away.
     Fallback,
+    /// The plan's first action led into contact; the safety filter chose a held primitive.
+    Filtered,
 }
 
 /// The result of one MPC solve.
@@ -133,12 +232,36 @@ pub struct Mpc {
 /// Everything about a plan's rollout the cost and its linearisation need.
 struct Rollout {
     pos: Vec<P2>,
-    /// ∂(x, y)/∂U per tick, row-major 2 × 2T.
-    jac: Vec<[Vec<f64>; 2]>,
+    /// ∂(x, y)/∂U: rows 2j and 2j + 1 are tick j's x and y, one column per decision variable.
+    jac: DMatrix<f64>,
+}
+
+impl Rollout {
+    /// The Jacobian of the centre at tick `j` projected on `dir`: a row of the linearisation.
+    fn along(&self, j: usize, dir: P2) -> DVector<f64> {
+        let (rx, ry) = (self.jac.row(2 * j), self.jac.row(2 * j + 1));
+        (rx * dir.x + ry * dir.y).transpose()
+    }
+}
+
+/// The true cost of a plan and what it violates.
+struct Merit {
+    /// Objective: tracking, collision sigmoids, personal space, smoothness, effort.
+    cost: f64,
+    /// Pixels inside `radius + wall_margin` of a wall, summed over ticks.
+    wall: f64,
+    /// Per neighbour, the largest shortfall of the required separation, summed, pixels.
+    separation: f64,
 }
 
 /// Gap beyond the radius, pixels, inside which no action may move the disc closer to a wall.
 const WALL_GUARD: f64 = 1.0;
+
+/// Ticks of a plan the safety filter checks: half a second.
+const FILTER_TICKS: usize = 30;
+
+/// Predicted gap beyond contact, pixels, under which the safety filter steps in.
+const FILTER_GAP: f64 = 3.0;
 
 /// κ·(d − d0) beyond which a collision sigmoid counts as zero (e^-36 ≈ 2e-16).
 const SIGMOID_REACH: f64 = 36.0;
@@ -171,12 +294,13 @@ impl Mpc {
     fn rollout(&self, s0: State, u: &[(f64, f64)], with_jac: bool) -> Rollout {
         let n = 2 * u.len();
         let k = self.cfg.step.max(1);
+        let ticks = self.ticks();
         let mut s = s0;
         // Sensitivities of x, y and θ (radians) to the decision vector.
         let (mut sx, mut sy, mut st) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        let mut pos = Vec::with_capacity(self.ticks());
-        let mut jac = Vec::with_capacity(if with_jac { self.ticks() } else { 0 });
-        for j in 0..self.ticks() {
+        let mut pos = Vec::with_capacity(ticks);
+        let mut jac = DMatrix::zeros(if with_jac { 2 * ticks } else { 0 }, n);
+        for j in 0..ticks {
             let i = (j / k).min(u.len() - 1);
             let (v, w) = u[i];
             if with_jac {
@@ -188,12 +312,13 @@ impl Mpc {
                 sx[2 * i] += cos;
                 sy[2 * i] += sin;
                 st[2 * i + 1] += std::f64::consts::PI / 180.0;
+                for c in 0..n {
+                    jac[(2 * j, c)] = sx[c];
+                    jac[(2 * j + 1, c)] = sy[c];
+                }
             }
             s = unicycle_tick(s, v, w);
             pos.push(P2::new(s.x, s.y));
-            if with_jac {
-                jac.push([sx.clone(), sy.clone()]);
-            }
         }
         Rollout { pos, jac }
     }
@@ -203,12 +328,75 @@ impl Mpc {
         r.get(i).or(r.last()).copied().unwrap_or(P2::new(p.state.x, p.state.y))
     }
 
+    /// Where `o` is predicted at tick `j`; nowhere past the end of a forecast shorter than the
+    /// horizon (the oracle's walker whose run ends and who leaves the world).
     fn predicted(o: &Prediction, j: usize) -> Option<P2> {
-        o.positions.get(j).or(o.positions.last()).copied()
+        o.positions.get(j).copied()
     }
 
-    /// True cost of a plan and its wall violation (pixels inside `radius + margin`, summed).
-    fn evaluate(&self, p: &MpcProblem<'_>, u: &[(f64, f64)], ro: &Rollout) -> (f64, f64) {
+    /// The separation required at tick `j` beyond the discs' contact distance from a neighbour
+    /// whose forecast moves `speed` px/tick on average.
+    fn gap(&self, j: usize, speed: f64) -> f64 {
+        self.cfg.separation.as_ref().map_or(0.0, |s| {
+            let f = if s.walking_speed > 0.0 { (speed / s.walking_speed).clamp(0.0, 1.0) } else { 1.0 };
+            let t = j as f64 / self.ticks().saturating_sub(1).max(1) as f64;
+            let margin = s.standing_margin + (s.margin - s.standing_margin) * f;
+            margin + s.growth * f * t
+        })
+    }
+
+    /// A neighbour's mean predicted speed over the horizon, px/tick.
+    fn forecast_speed(&self, o: &Prediction) -> f64 {
+        let n = o.positions.len().min(self.ticks());
+        if n < 2 {
+            return 0.0;
+        }
+        let travelled: f64 = o.positions[..n].windows(2).map(|w| w[0].dist(w[1])).sum();
+        travelled / (n - 1) as f64
+    }
+
+    /// Whether tick `j` carries separation constraints and proxemic costs.
+    fn social_tick(&self, j: usize) -> bool {
+        let stride = self.cfg.separation.as_ref().map_or(3, |s| s.stride.max(1));
+        j.is_multiple_of(stride) || j + 1 == self.ticks()
+    }
+
+    /// Ticks between constrained ticks, the weight that makes per-tick sums independent of the stride.
+    fn social_stride(&self) -> f64 {
+        self.cfg.separation.as_ref().map_or(3, |s| s.stride.max(1)) as f64
+    }
+
+    /// The proxemic cost of standing at `q` near neighbour `o` at tick `j`, and its gradient in q.
+    fn proxemic(&self, o: &Prediction, j: usize, q: P2) -> Option<(f64, P2)> {
+        let px = self.cfg.proxemics.as_ref()?;
+        let a = Self::predicted(o, j)?;
+        let d = q - a;
+        let reach = 3.0 * px.front.max(px.side).max(px.back);
+        if d.norm2() > reach * reach {
+            return None;
+        }
+        // The direction of travel from the forecast itself; a standing neighbour is isotropic.
+        let prev = if j == 0 { o.positions.get(1).map(|&b| a - (b - a)) } else { o.positions.get(j - 1).copied() };
+        let vel = prev.map_or(P2::new(0.0, 0.0), |b| a - b);
+        let (u, moving) = if vel.norm() > 0.05 { (vel * (1.0 / vel.norm()), true) } else { (P2::new(1.0, 0.0), false) };
+        let perp = P2::new(-u.y, u.x);
+        let (dp, ds) = (d.dot(u), d.dot(perp));
+        let sp = if !moving {
+            px.side
+        } else if dp >= 0.0 {
+            px.front
+        } else {
+            px.back
+        };
+        let phi = 0.5 * (dp * dp / (sp * sp) + ds * ds / (px.side * px.side));
+        let c = px.weight * (-phi).exp();
+        // ∇φ in q; ∇c = −c ∇φ.
+        let grad_phi = u * (dp / (sp * sp)) + perp * (ds / (px.side * px.side));
+        Some((c, grad_phi))
+    }
+
+    /// True cost of a plan and what it violates.
+    fn evaluate(&self, p: &MpcProblem<'_>, u: &[(f64, f64)], ro: &Rollout) -> Merit {
         let c = &self.cfg;
         let k = c.step.max(1);
         // Q_c weighs every tick in collision, not every MPC step: with steps of k ticks, a per-step
@@ -216,6 +404,9 @@ impl Mpc {
         let per_tick = 1.0;
         let mut cost = 0.0;
         let mut violation = 0.0;
+        let others = &p.others[..p.others.len().min(c.max_agents)];
+        let mut shortfall = vec![0.0f64; others.len()];
+        let speeds: Vec<f64> = others.iter().map(|o| self.forecast_speed(o)).collect();
         let mut near = Vec::new();
         for (j, &q) in ro.pos.iter().enumerate() {
             if (j + 1) % k == 0 {
@@ -226,13 +417,20 @@ impl Mpc {
                 cost += per_tick * sigmoid(c.q_c, c.kappa, d, 2.0 * p.radius).0;
                 violation += (p.radius + c.wall_margin - d).max(0.0);
             }
-            for o in p.others.iter().take(c.max_agents) {
+            let social = self.social_tick(j);
+            for (oi, o) in others.iter().enumerate() {
                 if let Some(a) = Self::predicted(o, j) {
                     let d0 = p.radius + o.radius;
                     // Beyond d0 + 36/κ the sigmoid is below 1e-15·Q_c: skip the root and the exp.
                     if (q - a).norm2() < (d0 + SIGMOID_REACH / c.kappa.max(1e-3)).powi(2) {
                         cost += per_tick * sigmoid(c.q_c, c.kappa, q.dist(a), d0).0;
                     }
+                    if social && c.separation.is_some() {
+                        shortfall[oi] = shortfall[oi].max(d0 + self.gap(j, speeds[oi]) - q.dist(a));
+                    }
+                }
+                if social && let Some((pc, _)) = self.proxemic(o, j, q) {
+                    cost += self.social_stride() * pc;
                 }
             }
         }
@@ -241,13 +439,16 @@ impl Mpc {
             cost += c.w_smooth * ((v - prev.0).powi(2) + (w - prev.1).powi(2)) + c.w_effort * (v * v + w * w);
             prev = (v, w);
         }
-        (cost, violation)
+        let separation = shortfall.iter().map(|s| s.max(0.0)).sum();
+        Merit { cost, wall: violation, separation }
     }
 
-    fn merit(&self, p: &MpcProblem<'_>, u: &[(f64, f64)]) -> (f64, f64, Rollout) {
+    /// The merit SCP descends: the cost plus exact penalties on wall and separation violations.
+    fn merit(&self, p: &MpcProblem<'_>, u: &[(f64, f64)]) -> (f64, f64) {
         let ro = self.rollout(p.state, u, false);
-        let (cost, violation) = self.evaluate(p, u, &ro);
-        (cost + 1e3 * violation, violation, ro)
+        let m = self.evaluate(p, u, &ro);
+        let rho = self.cfg.separation.as_ref().map_or(0.0, |s| s.slack_weight);
+        (m.cost + 1e3 * m.wall + rho * m.separation, m.wall)
     }
 
     /// A plan that turns towards the references and walks, veering by `bias` degrees over the
@@ -281,34 +482,30 @@ impl Mpc {
         // Q_c weighs every tick in collision, not every MPC step: with steps of k ticks, a per-step
         // weight would make running through someone for a few ticks cheaper than a detour.
         let per_tick = 1.0;
-        let mut hess = vec![0.0; n * n];
-        let mut grad = vec![0.0; n];
+        let mut hess = DMatrix::<f64>::zeros(n, n);
+        let mut grad = DVector::<f64>::zeros(n);
         // Adds w·(gᵀδ)² + lin·gᵀδ to the model, with g = nᵀJ (a 1 × n row).
-        let add_row = |hess: &mut [f64], grad: &mut [f64], g: &[f64], quad: f64, lin: f64| {
-            for a in 0..n {
-                if g[a] == 0.0 {
-                    continue;
-                }
-                grad[a] += lin * g[a];
-                if quad > 0.0 {
-                    for b in 0..n {
-                        hess[a * n + b] += 2.0 * quad * g[a] * g[b];
-                    }
-                }
+        let add_row = |hess: &mut DMatrix<f64>, grad: &mut DVector<f64>, g: &DVector<f64>, quad: f64, lin: f64| {
+            grad.axpy(lin, g, 1.0);
+            if quad > 0.0 {
+                hess.ger(2.0 * quad, g, g, 1.0);
             }
         };
-        let mut g = vec![0.0; n];
-        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        // Constraint rows gᵀδ − slack ≤ rhs, with the slack's index for separation rows.
+        let mut rows: Vec<(DVector<f64>, f64, Option<usize>)> = Vec::new();
+        let others = &p.others[..p.others.len().min(c.max_agents)];
+        let mut slack_of: Vec<Option<usize>> = vec![None; others.len()];
+        let speeds: Vec<f64> = others.iter().map(|o| self.forecast_speed(o)).collect();
+        let mut slacks = 0;
         let mut near = Vec::new();
         for (j, &q) in ro.pos.iter().enumerate() {
-            let [jx, jy] = &ro.jac[j];
             if (j + 1) % k == 0 {
                 let e = q - Self::reference(p, j / k);
                 // w‖e + Jδ‖² = w‖e‖² + 2w eᵀJδ + w δᵀJᵀJδ, one row per coordinate.
-                add_row(&mut hess, &mut grad, jx, c.w_track, 2.0 * c.w_track * e.x);
-                add_row(&mut hess, &mut grad, jy, c.w_track, 2.0 * c.w_track * e.y);
+                add_row(&mut hess, &mut grad, &ro.along(j, P2::new(1.0, 0.0)), c.w_track, 2.0 * c.w_track * e.x);
+                add_row(&mut hess, &mut grad, &ro.along(j, P2::new(0.0, 1.0)), c.w_track, 2.0 * c.w_track * e.y);
             }
-            let sig_term = |a: P2, d0: f64, hess: &mut [f64], grad: &mut [f64], g: &mut [f64]| {
+            let sig_term = |a: P2, d0: f64, hess: &mut DMatrix<f64>, grad: &mut DVector<f64>| {
                 if (q - a).norm2() > (d0 + 12.0 / c.kappa.max(1e-3)).powi(2) {
                     return None;
                 }
@@ -316,28 +513,52 @@ impl Mpc {
                 if d < 1e-9 {
                     return None;
                 }
-                let nrm = (q - a) * (1.0 / d);
-                for b in 0..n {
-                    g[b] = nrm.x * jx[b] + nrm.y * jy[b];
-                }
+                let g = ro.along(j, (q - a) * (1.0 / d));
                 let (_, df, ddf) = sigmoid(c.q_c, c.kappa, d, d0);
-                add_row(hess, grad, g, 0.5 * per_tick * ddf.max(0.0), per_tick * df);
+                add_row(hess, grad, &g, 0.5 * per_tick * ddf.max(0.0), per_tick * df);
                 Some(d)
             };
             p.map.walls_near(q, 2.0 * p.radius + 30.0 / c.kappa.max(1e-3), &mut near);
             for &(_, w) in &near {
-                let d = sig_term(w, 2.0 * p.radius, &mut hess, &mut grad, &mut g);
+                let d = sig_term(w, 2.0 * p.radius, &mut hess, &mut grad);
                 let d = d.unwrap_or(q.dist(w));
                 if d < p.radius + c.wall_margin + 12.0 && d > 1e-9 {
-                    let nrm = (q - w) * (1.0 / d);
-                    let row: Vec<f64> = (0..n).map(|b| -(nrm.x * jx[b] + nrm.y * jy[b])).collect();
+                    let row = -ro.along(j, (q - w) * (1.0 / d));
                     // nᵀ(q + Jδ − w) ≥ min(r + m, d): never closer than the margin, nor than now.
-                    rows.push((row, d - (p.radius + c.wall_margin).min(d)));
+                    rows.push((row, d - (p.radius + c.wall_margin).min(d), None));
                 }
             }
-            for o in p.others.iter().take(c.max_agents) {
-                if let Some(a) = Self::predicted(o, j) {
-                    sig_term(a, p.radius + o.radius, &mut hess, &mut grad, &mut g);
+            let social = self.social_tick(j);
+            for (oi, o) in others.iter().enumerate() {
+                let Some(a) = Self::predicted(o, j) else { continue };
+                sig_term(a, p.radius + o.radius, &mut hess, &mut grad);
+                if !social {
+                    continue;
+                }
+                if let Some(sep) = &c.separation {
+                    let need = p.radius + o.radius + self.gap(j, speeds[oi]);
+                    let d = q.dist(a);
+                    if d < need + sep.range {
+                        // Linearised about the plan: nᵀ(q + Jδ − a) ≥ need − s, n from them to us.
+                        // Coincident centres have no normal: push along our heading's normal.
+                        let nrm = if d > 1e-6 {
+                            (q - a) * (1.0 / d)
+                        } else {
+                            let t = p.state.theta.to_radians();
+                            P2::new(-t.sin(), t.cos())
+                        };
+                        let slack = *slack_of[oi].get_or_insert_with(|| {
+                            slacks += 1;
+                            slacks - 1
+                        });
+                        rows.push((-ro.along(j, nrm), d - need, Some(slack)));
+                    }
+                }
+                if let Some((pc, gphi)) = self.proxemic(o, j, q) {
+                    // c(q + Jδ) ≈ c − c∇φᵀJδ + ½ c (∇φᵀJδ)²: the convex (Gauss-Newton) part of the Hessian.
+                    let g = ro.along(j, gphi);
+                    let w = self.social_stride();
+                    add_row(&mut hess, &mut grad, &g, 0.5 * w * pc, -w * pc);
                 }
             }
         }
@@ -348,27 +569,39 @@ impl Mpc {
                 // w_s (x + δa − xp − δb)², with δb the previous step's component when it is a variable.
                 let diff = x - xp;
                 grad[a] += 2.0 * c.w_smooth * diff;
-                hess[a * n + a] += 2.0 * c.w_smooth;
+                hess[(a, a)] += 2.0 * c.w_smooth;
                 if let Some(pi) = prev.2 {
                     let b = 2 * pi + comp;
                     grad[b] -= 2.0 * c.w_smooth * diff;
-                    hess[b * n + b] += 2.0 * c.w_smooth;
-                    hess[a * n + b] -= 2.0 * c.w_smooth;
-                    hess[b * n + a] -= 2.0 * c.w_smooth;
+                    hess[(b, b)] += 2.0 * c.w_smooth;
+                    hess[(a, b)] -= 2.0 * c.w_smooth;
+                    hess[(b, a)] -= 2.0 * c.w_smooth;
                 }
                 grad[a] += 2.0 * c.w_effort * x;
-                hess[a * n + a] += 2.0 * c.w_effort;
+                hess[(a, a)] += 2.0 * c.w_effort;
             }
             prev = (v, w, Some(i));
         }
         // A proximal term keeps the model honest where the linearisation is poor.
         for a in 0..n {
-            hess[a * n + a] += 1e-3 + 0.05 / trust.max(1e-3);
+            hess[(a, a)] += 1e-3 + 0.05 / trust.max(1e-3);
         }
-        let p_mat = upper_csc(&hess, n);
+        // Variables: δ (n), then one slack per constrained neighbour, priced linearly.
+        let nv = n + slacks;
+        let rho = c.separation.as_ref().map_or(0.0, |s| s.slack_weight);
+        let mut p_full = DMatrix::<f64>::zeros(nv, nv);
+        p_full.view_mut((0, 0), (n, n)).copy_from(&hess);
+        for a in n..nv {
+            // A whisker of curvature keeps the slack block strictly convex.
+            p_full[(a, a)] = 1e-6;
+        }
+        let mut q_full = vec![0.0; nv];
+        q_full[..n].copy_from_slice(grad.as_slice());
+        q_full[n..].fill(rho);
+        let p_mat = upper_csc(&p_full);
         let flat: Vec<f64> = u.iter().flat_map(|&(v, w)| [v, w]).collect();
-        let m = 2 * n + rows.len();
-        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        let m = 2 * n + rows.len() + slacks;
+        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nv];
         let mut b = Vec::with_capacity(m);
         for a in 0..n {
             cols[a].push((2 * a, 1.0));
@@ -376,15 +609,26 @@ impl Mpc {
             b.push((ACTION_LIMIT - flat[a]).min(trust).max(0.0));
             b.push((ACTION_LIMIT + flat[a]).min(trust).max(0.0));
         }
-        for (r, (row, rhs)) in rows.iter().enumerate() {
+        for (r, (row, rhs, slack)) in rows.iter().enumerate() {
             for (a, &val) in row.iter().enumerate() {
                 if val != 0.0 {
                     cols[a].push((2 * n + r, val));
                 }
             }
-            b.push(rhs.max(0.0));
+            match slack {
+                // −nᵀJδ − s ≤ d − need: the slack buys what the half-plane cannot give.
+                Some(sl) => {
+                    cols[n + sl].push((2 * n + r, -1.0));
+                    b.push(*rhs);
+                }
+                None => b.push(rhs.max(0.0)),
+            }
         }
-        let a_mat = csc_from_columns(m, n, &cols);
+        for sl in 0..slacks {
+            cols[n + sl].push((2 * n + rows.len() + sl, -1.0));
+            b.push(0.0);
+        }
+        let a_mat = csc_from_columns(m, nv, &cols);
         // An SCP step needs no 1e-8 optimality: the model is only first-order accurate anyway.
         let settings = DefaultSettings {
             verbose: false,
@@ -394,11 +638,11 @@ impl Mpc {
             tol_feas: 1e-6,
             ..DefaultSettings::default()
         };
-        let mut solver = DefaultSolver::new(&p_mat, &grad, &a_mat, &b, &[NonnegativeConeT(m)], settings).ok()?;
+        let mut solver = DefaultSolver::new(&p_mat, &q_full, &a_mat, &b, &[NonnegativeConeT(m)], settings).ok()?;
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                let x = solver.solution.x.clone();
+                let x = solver.solution.x[..n].to_vec();
                 x.iter().all(|v| v.is_finite()).then_some(x)
             }
             _ => None,
@@ -414,6 +658,12 @@ impl Mpc {
         };
         let mut candidates: Vec<Vec<(f64, f64)>> =
             [0.0, 35.0, -35.0, 70.0, -70.0].into_iter().map(|b| self.heuristic(p, b)).collect();
+        if self.cfg.separation.is_some() {
+            // Yielding is a plan too: SCP cannot find "wait" from plans that all walk on.
+            let walk = &candidates[0];
+            let half: Vec<(f64, f64)> = walk.iter().map(|&(v, w)| (0.5 * v, w)).collect();
+            candidates.extend([half, vec![(0.0, 0.0); t], vec![(-1.0, 0.0); t]]);
+        }
         if let Some(w) = self.warm.take().filter(|w| w.len() == t) {
             candidates.push(w);
         }
@@ -425,7 +675,6 @@ impl Mpc {
                 (c, m)
             })
             .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
-            .map(|(c, m)| (c, (m.0, m.1)))
             .expect("at least the heuristic candidate");
         let initial_violation = best.1;
         let mut trust = self.cfg.trust;
@@ -439,7 +688,7 @@ impl Mpc {
             };
             let next: Vec<(f64, f64)> =
                 u.iter().enumerate().map(|(i, &(v, w))| clamp((v + delta[2 * i], w + delta[2 * i + 1]))).collect();
-            let (m, viol, _) = self.merit(p, &next);
+            let (m, viol) = self.merit(p, &next);
             if m < best.0 {
                 // Converged: another QP would buy less than a millionth of the cost.
                 let converged = best.0 - m < 1e-6 * best.0.abs().max(1.0);
@@ -458,19 +707,85 @@ impl Mpc {
             }
         }
         // A failed solve alone is no reason to brake: the starting plan may be perfectly safe.
-        if failed && accepted == 0 && initial_violation > 0.0 {
+        if failed && accepted == 0 && initial_violation > 0.0 && !self.cfg.safety_filter {
             let action = self.wall_guard(p, self.fallback(p));
             self.warm = None;
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
-            let (cost, _) = self.evaluate(p, &plan, &ro);
+            let cost = self.evaluate(p, &plan, &ro).cost;
             return MpcOutput { action, plan, trajectory: ro.pos, cost, status: MpcStatus::Fallback };
         }
+        if self.cfg.safety_filter
+            && let Some(action) = self.filter(p, &u)
+        {
+            // The plan is kept as the next warm start: the filter overrides one tick at a time.
+            let action = self.wall_guard(p, action);
+            self.warm = Some(u);
+            let plan = vec![action; t];
+            let ro = self.rollout(p.state, &plan, false);
+            let cost = self.evaluate(p, &plan, &ro).cost;
+            return MpcOutput { action, plan, trajectory: ro.pos, cost, status: MpcStatus::Filtered };
+        }
         let ro = self.rollout(p.state, &u, false);
-        let (cost, _) = self.evaluate(p, &u, &ro);
+        let cost = self.evaluate(p, &u, &ro).cost;
         self.warm = Some(u.clone());
         let action = self.wall_guard(p, u[0]);
         MpcOutput { action, plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted } }
+    }
+
+    /// The smallest predicted gap beyond contact over the first [`FILTER_TICKS`] ticks of a plan,
+    /// and whether the plan stays clear of the walls (never closer than the radius plus
+    /// [`WALL_GUARD`], unless it starts closer and does not close in).
+    fn clearance(&self, p: &MpcProblem<'_>, plan: &[(f64, f64)]) -> (f64, bool) {
+        let k = self.cfg.step.max(1);
+        let mut s = p.state;
+        let mut gap = f64::INFINITY;
+        let mut wall_ok = true;
+        let mut wall_now = p.map.nearest_wall(P2::new(s.x, s.y)).0;
+        for j in 0..FILTER_TICKS {
+            let (v, w) = plan[(j / k).min(plan.len() - 1)];
+            s = unicycle_tick(s, v, w);
+            let q = P2::new(s.x, s.y);
+            let wall = p.map.nearest_wall(q).0;
+            if wall < p.radius + WALL_GUARD && wall < wall_now - 1e-9 {
+                wall_ok = false;
+            }
+            wall_now = wall;
+            for o in p.others.iter().take(self.cfg.max_agents) {
+                if let Some(a) = Self::predicted(o, j) {
+                    gap = gap.min(q.dist(a) - p.radius - o.radius);
+                }
+            }
+        }
+        (gap, wall_ok)
+    }
+
+    /// The safety filter: when the plan's first half-second runs within [`FILTER_GAP`] of a
+    /// predicted neighbour, the held primitive (a speed from full reverse to full ahead, turning
+    /// either way or not) with the largest predicted gap, if it beats the plan's.
+    fn filter(&self, p: &MpcProblem<'_>, plan: &[(f64, f64)]) -> Option<(f64, f64)> {
+        let (gap, wall_ok) = self.clearance(p, plan);
+        if gap >= FILTER_GAP && wall_ok {
+            return None;
+        }
+        let first = plan[0];
+        let mut best: Option<((f64, f64), f64, f64)> = None;
+        for v in [0.0, -1.0, 1.0, -2.0, 2.0] {
+            for w in [0.0, -ACTION_LIMIT, ACTION_LIMIT] {
+                let (g, ok) = self.clearance(p, &[(v, w)]);
+                if !ok {
+                    continue;
+                }
+                // Clearance beyond the threshold buys nothing more; then stay close to the plan.
+                let score = g.min(FILTER_GAP);
+                let near = (v - first.0).abs() + (w - first.1).abs();
+                if best.is_none_or(|(_, bs, bn)| score > bs + 1e-9 || (score > bs - 1e-9 && near < bn)) {
+                    best = Some(((v, w), score, near));
+                }
+            }
+        }
+        let ((v, w), score, _) = best?;
+        (score > gap.min(FILTER_GAP) + 1e-9 || !wall_ok).then_some((v, w))
     }
 
     /// The last line of defence: an action whose first tick would bring the disc within
@@ -522,10 +837,11 @@ fn s_dist(s: State, t: P2) -> f64 {
     P2::new(s.x, s.y).dist(t)
 }
 
-/// The upper triangle of a dense symmetric `n × n` matrix, as clarabel's P.
-fn upper_csc(dense: &[f64], n: usize) -> CscMatrix<f64> {
+/// The upper triangle of a dense symmetric matrix, as clarabel's P.
+fn upper_csc(dense: &DMatrix<f64>) -> CscMatrix<f64> {
+    let n = dense.nrows();
     let cols: Vec<Vec<(usize, f64)>> =
-        (0..n).map(|c| (0..=c).map(|r| (r, 0.5 * (dense[r * n + c] + dense[c * n + r]))).collect()).collect();
+        (0..n).map(|c| (0..=c).map(|r| (r, 0.5 * (dense[(r, c)] + dense[(c, r)]))).collect()).collect();
     csc_from_columns(n, n, &cols)
 }
 
@@ -546,6 +862,9 @@ fn csc_from_columns(m: usize, n: usize, cols: &[Vec<(usize, f64)>]) -> CscMatrix
     CscMatrix::new(m, n, colptr, rowval, nzval)
 }
 
+/// Pixels within which a later path segment counts as close as the nearest one.
+const PROJECTION_TIE: f64 = 2.0;
+
 /// Reference points for the MPC steps: from the point of `path` nearest `from` (searching from
 /// segment `*cursor` on, so progress never runs backwards), points `spacing` apart along the path,
 /// stopping at its end.
@@ -554,16 +873,20 @@ pub fn reference_along(path: &[P2], from: P2, cursor: &mut usize, spacing: f64, 
         return vec![path.first().copied().unwrap_or(from); count];
     }
     // Project onto segments cursor.. (a short window, so a path that doubles back stays ordered).
-    let mut best = (f64::INFINITY, *cursor, 0.0);
-    for s in (*cursor).min(path.len() - 2)..(path.len() - 1).min(*cursor + 3) {
-        let (a, b) = (path[s], path[s + 1]);
-        let ab = b - a;
-        let t = if ab.norm2() > 0.0 { ((from - a).dot(ab) / ab.norm2()).clamp(0.0, 1.0) } else { 0.0 };
-        let d = (a + ab * t).dist(from);
-        if d < best.0 - 1e-9 {
-            best = (d, s, t);
-        }
-    }
+    let projections: Vec<(f64, usize, f64)> = ((*cursor).min(path.len() - 2)..(path.len() - 1).min(*cursor + 3))
+        .map(|s| {
+            let (a, b) = (path[s], path[s + 1]);
+            let ab = b - a;
+            let t = if ab.norm2() > 0.0 { ((from - a).dot(ab) / ab.norm2()).clamp(0.0, 1.0) } else { 0.0 };
+            ((a + ab * t).dist(from), s, t)
+        })
+        .collect();
+    let nearest = projections.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    // Of the segments (nearly) as close as the nearest, the latest: at a waypoint where the path
+    // turns back, the first segment's projection would put the first reference where the agent
+    // already stands, and a plan that waits there one step is found again every tick.
+    let best =
+        projections.iter().rev().find(|p| p.0 <= nearest + PROJECTION_TIE).copied().unwrap_or((nearest, *cursor, 0.0));
     *cursor = best.1;
     let (mut seg, mut t) = (best.1, best.2);
     let mut out = Vec::with_capacity(count);

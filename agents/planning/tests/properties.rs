@@ -1,5 +1,7 @@
 //! Property tests of the planners: collision-free RRT* paths, monotone path length in the
-//! iteration count, MPC actions inside the bounds, and an MPC that never steers into a wall.
+//! iteration count, MPC actions inside the bounds, an MPC that never steers into a wall, and a
+//! social preset that never ends a tick inside a wall nor starts a contact with walkers whose
+//! constant velocity it forecasts exactly.
 
 use proptest::prelude::*;
 use sds_planning::geometry::{path_length, three_rooms};
@@ -122,6 +124,93 @@ proptest! {
     }
 }
 
+/// Walkers that really keep a constant action, so the constant-velocity forecast is exact.
+fn walkers_at(states: &[(State, f64)], horizon: usize) -> Vec<Prediction> {
+    states
+        .iter()
+        .enumerate()
+        .map(|(i, &(s, v))| {
+            let actions = vec![(v, 0.0); horizon];
+            Prediction { id: i as u32, radius: 10.0, positions: sds_planning::predict::rollout(s, &actions), actions }
+        })
+        .collect()
+}
+
+/// One closed-loop tick of the social preset following `path` among walkers who hold their
+/// speed, predicted exactly at constant velocity.
+fn social_tick(
+    mpc: &mut Mpc,
+    map: &Obstacles,
+    path: &[P2],
+    cursor: &mut usize,
+    s: State,
+    last: (f64, f64),
+    others: &[(State, f64)],
+) -> sds_planning::MpcOutput {
+    let reference = reference_along(path, P2::new(s.x, s.y), cursor, 12.0, 10);
+    let predictions = walkers_at(others, mpc.cfg.horizon_ticks());
+    let problem =
+        MpcProblem { state: s, last_action: last, radius: 10.0, reference: &reference, map, others: &predictions };
+    mpc.solve(&problem)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    #[test]
+    fn social_preset_never_ends_a_tick_inside_a_wall(
+        start in free_point(), theta in -180f64..180.0, target in free_point(),
+        walkers in prop::collection::vec((free_point(), -180f64..180.0, 0f64..2.0), 0..6),
+    ) {
+        let map = rooms(15.0);
+        prop_assume!(map.point_free(start));
+        let mut mpc = Mpc::new(MpcConfig::social());
+        let path = vec![start, target];
+        let (mut s, mut last, mut cursor) = (State { x: start.x, y: start.y, theta }, (0.0, 0.0), 0);
+        let mut others: Vec<(State, f64)> = walkers.iter().map(|&(p, t, v)| (State { x: p.x, y: p.y, theta: t }, v)).collect();
+        for tick in 0..90 {
+            let out = social_tick(&mut mpc, &map, &path, &mut cursor, s, last, &others);
+            last = out.action;
+            s = unicycle_tick(s, out.action.0, out.action.1);
+            let gap = map.nearest_wall(P2::new(s.x, s.y)).0;
+            prop_assert!(gap >= 10.0 - 1e-9, "tick {tick}: {gap} px from a wall at {s:?} (action {:?})", out.action);
+            for o in &mut others {
+                o.0 = unicycle_tick(o.0, o.1, 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn social_preset_never_starts_a_contact_in_open_space_among_constant_velocity_walkers(
+        theta in -180f64..180.0, target in (0f64..360.0),
+        walkers in prop::collection::vec((120f64..260.0, 0f64..360.0, -180f64..180.0, 0.5f64..2.0), 1..5),
+    ) {
+        let map = Obstacles::new(2000.0, 2000.0, Vec::new(), 15.0);
+        let centre = P2::new(1000.0, 1000.0);
+        let aim = centre + P2::new(target.to_radians().cos(), target.to_radians().sin()) * 400.0;
+        let mut mpc = Mpc::new(MpcConfig::social());
+        let path = vec![centre, aim];
+        let (mut s, mut last, mut cursor) = (State { x: centre.x, y: centre.y, theta }, (0.0, 0.0), 0);
+        let mut others: Vec<(State, f64)> = walkers
+            .iter()
+            .map(|&(r, bearing, t, v)| {
+                let p = centre + P2::new(bearing.to_radians().cos(), bearing.to_radians().sin()) * r;
+                (State { x: p.x, y: p.y, theta: t }, v)
+            })
+            .collect();
+        for tick in 0..150 {
+            let out = social_tick(&mut mpc, &map, &path, &mut cursor, s, last, &others);
+            last = out.action;
+            s = unicycle_tick(s, out.action.0, out.action.1);
+            for o in &mut others {
+                o.0 = unicycle_tick(o.0, o.1, 0.0);
+                let d = P2::new(s.x, s.y).dist(P2::new(o.0.x, o.0.y));
+                prop_assert!(d >= 20.0, "tick {tick}: a contact at {d:.2} px, robot {s:?}, walker {:?} (status {:?})", o, out.status);
+            }
+        }
+    }
+}
+
 #[test]
 fn reference_points_walk_along_the_path_and_stop_at_its_end() {
     let path = [P2::new(0.0, 0.0), P2::new(30.0, 0.0), P2::new(30.0, 40.0)];
@@ -131,6 +220,17 @@ fn reference_points_walk_along_the_path_and_stop_at_its_end() {
     for (r, e) in refs.iter().zip(expected) {
         assert!(r.dist(e) < 1e-9, "{refs:?}");
     }
+}
+
+#[test]
+fn at_a_waypoint_where_the_path_turns_back_the_references_lead_on() {
+    // An RRT* path whose first leg runs 12 px behind the agent before turning north: projected
+    // onto that leg, the first reference would be where the agent stands, and it would wait there.
+    let path = [P2::new(264.0, 209.0), P2::new(265.0, 197.0), P2::new(255.0, 330.0)];
+    let mut cursor = 0;
+    let refs = reference_along(&path, P2::new(264.2, 204.0), &mut cursor, 12.0, 3);
+    assert_eq!(cursor, 1, "{refs:?}");
+    assert!(refs[0].y > 210.0 && refs[2].y > refs[1].y && refs[1].y > refs[0].y, "{refs:?}");
 }
 
 #[test]

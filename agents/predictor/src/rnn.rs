@@ -110,6 +110,18 @@ impl ModelSet {
             .max()
             .unwrap_or(2)
     }
+
+    /// Ticks ahead every model forecasts: the shortest of their horizons (a planner horizon
+    /// beyond it would plan against a held last action, not a forecast).
+    pub fn horizon_ticks(&self) -> usize {
+        self.per_goal
+            .iter()
+            .chain([&self.conditioned, &self.any])
+            .flatten()
+            .map(|m| m.features().horizon_ticks())
+            .min()
+            .unwrap_or(0)
+    }
 }
 
 /// A cached network prediction of one agent.

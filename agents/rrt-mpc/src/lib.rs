@@ -6,19 +6,32 @@
 //! exceeds its fuel budget; the config carries no spawn pose, so even the first plan starts in
 //! the first `act`, and the agent stands until it is ready (a fraction of a second).
 //!
-//! Parameters (all optional): `iterations` (2000), `rrt_per_tick` (300), `horizon` (MPC steps,
-//! 5), `step` (ticks per MPC step, 12), `q_c` (5), `kappa` (1), `w_track`, `w_smooth`, `w_effort`,
-//! `wall_margin` (px), `sqp` (QP solves per tick), `clearance` (px beyond the radius that the
-//! global path keeps from walls, 5), `max_agents` (11), `predictor` (`cv`, or `rnn` with the
-//! models from `sds train predictor` as assets: agents whose goal the observation reveals are
-//! predicted by the GRU, the others at constant velocity), `rnn_refresh` (ticks between two
-//! network passes for one agent, 12).
+//! Parameters (all optional): `preset` (`social`, the default, or `faithful`, the paper's T = 5,
+//! κ = 1, Q_c = 5 with sigmoid costs only), which sets every MPC default below; `iterations`
+//! (2000), `rrt_per_tick` (300), `horizon` (MPC steps: social 10, faithful 5), `step` (ticks per
+//! MPC step: 6, 12), `q_c` (5), `kappa` (1), `w_track`, `w_smooth`, `w_effort`, `wall_margin`
+//! (px), `sqp` (QP solves per tick), `clearance` (px beyond the radius that the global path keeps
+//! from walls, 5), `max_agents` (11); the social preset's `margin` and `growth` (px of separation
+//! beyond contact now and added by the horizon's end from someone walking), `standing_margin`
+//! (px kept from someone standing, 2), `walking_speed` (px/tick at which the full margin applies,
+//! 1), `slack_weight`, `proxemic_weight`, `proxemic_front`, `proxemic_side`, `proxemic_back` (px),
+//! `safety_filter` (`true`/`false`), `reference_gap` (px beyond contact that reference points are
+//! moved off a predicted neighbour, 12; 0 leaves them on the path) and `standing_speed` (px/tick
+//! below which a neighbour counts as standing and the global path is replanned round them when
+//! they block it, 0.2; 0 never does);
+//! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
+//! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
+//! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
+//! `rnn_refresh` (ticks between two network passes for one agent, 12).
+//!
+//! Every number is checked at `init`: a negative weight, a horizon of 0 or one longer than the
+//! predictor's forecast refuses to play, naming the parameter.
 
 use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
 use sds_planning::{
-    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, P2, Predictor, Rect, RrtConfig, RrtStar, Seen,
-    SocialGoal, State, predictor_by_name,
+    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
+    RrtStar, Seen, Separation, SocialGoal, State, predictor_by_name,
 };
 use sds_predictor::{ModelSet, PredictorModel, RnnPredictor};
 use sds_sdk::{
@@ -29,6 +42,12 @@ use sds_sdk::{
 const REPLAN_COOLDOWN: u64 = 30;
 /// Ticks over which too little progress counts as stuck.
 const STUCK_WINDOW: u64 = 120;
+/// Standing neighbours farther than this (px) do not enter the global plan.
+const STANDING_RANGE: f64 = 250.0;
+/// A standing neighbour this close to the next stretch of the path (px along it) blocks it.
+const BLOCK_LOOKAHEAD: f64 = 150.0;
+/// Gap (px beyond contact) the global plan keeps from a standing neighbour.
+const STANDING_GAP: f64 = 3.0;
 
 /// The RRT* + MPC agent's state for one episode.
 pub struct RrtMpc {
@@ -49,10 +68,18 @@ pub struct RrtMpc {
     path: Vec<P2>,
     cursor: usize,
     pending: Option<RrtStar>,
+    /// Whether the pending tree routes round standing neighbours (and may find no way at all).
+    pending_round_people: bool,
     last_replan: u64,
     progress_mark: (u64, P2),
     last_action: (f64, f64),
     spots: Vec<P2>,
+    /// Gap beyond contact (px) a reference point is moved to from a predicted neighbour; 0 keeps
+    /// the references on the path.
+    reference_gap: f64,
+    /// A neighbour whose forecast moves less than this (px/tick, averaged over the horizon) is
+    /// standing, and the global plan routes round it as round a wall; 0 never does.
+    standing_speed: f64,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -60,6 +87,83 @@ fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result
         None => Ok(default),
         Some(v) => v.trim().parse().map_err(|_| format!("parameter `{key}`: cannot parse `{v}`")),
     }
+}
+
+/// A finite number of at least `min` (`min` itself allowed when `inclusive`).
+fn number(config: &Config, key: &str, default: f64, min: f64, inclusive: bool) -> Result<f64, String> {
+    let x: f64 = param(config, key, default)?;
+    let ok = x.is_finite() && if inclusive { x >= min } else { x > min };
+    if ok {
+        Ok(x)
+    } else {
+        let bound = if inclusive { "at least" } else { "above" };
+        Err(format!("parameter `{key}`: {x} must be a finite number {bound} {min}"))
+    }
+}
+
+/// A count of at least `min`.
+fn count(config: &Config, key: &str, default: usize, min: usize) -> Result<usize, String> {
+    let x: usize = param(config, key, default)?;
+    if x < min {
+        return Err(format!("parameter `{key}`: {x} must be at least {min}"));
+    }
+    Ok(x)
+}
+
+/// Longest horizon the constant-velocity and oracle forecasts serve, ticks (5 s).
+const LONGEST_HORIZON: usize = 300;
+
+/// The MPC settings: the preset's, with every parameter the scenario gives checked and applied.
+fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcConfig, String> {
+    let d = match config.param("preset").unwrap_or("social") {
+        "social" => MpcConfig::social(),
+        "faithful" => MpcConfig::faithful(),
+        other => return Err(format!("parameter `preset`: unknown preset `{other}`; known: social, faithful")),
+    };
+    let horizon = count(config, "horizon", d.horizon, 1)?;
+    let step = count(config, "step", d.step, 1)?;
+    if horizon.saturating_mul(step) > forecast {
+        return Err(format!(
+            "parameter `horizon`: {horizon} steps × {step} ticks = {} ticks is longer than the `{predictor}` forecast of {forecast} ticks",
+            horizon.saturating_mul(step)
+        ));
+    }
+    let separation = match d.separation {
+        Some(s) => Some(Separation {
+            margin: number(config, "margin", s.margin, 0.0, true)?,
+            growth: number(config, "growth", s.growth, 0.0, true)?,
+            standing_margin: number(config, "standing_margin", s.standing_margin, 0.0, true)?,
+            walking_speed: number(config, "walking_speed", s.walking_speed, 0.0, true)?,
+            slack_weight: number(config, "slack_weight", s.slack_weight, 0.0, false)?,
+            ..s
+        }),
+        None => None,
+    };
+    let proxemics = match d.proxemics {
+        Some(p) => Some(Proxemics {
+            weight: number(config, "proxemic_weight", p.weight, 0.0, true)?,
+            front: number(config, "proxemic_front", p.front, 0.0, false)?,
+            side: number(config, "proxemic_side", p.side, 0.0, false)?,
+            back: number(config, "proxemic_back", p.back, 0.0, false)?,
+        }),
+        None => None,
+    };
+    Ok(MpcConfig {
+        horizon,
+        step,
+        q_c: number(config, "q_c", d.q_c, 0.0, true)?,
+        kappa: number(config, "kappa", d.kappa, 0.0, false)?,
+        w_track: number(config, "w_track", d.w_track, 0.0, true)?,
+        w_smooth: number(config, "w_smooth", d.w_smooth, 0.0, true)?,
+        w_effort: number(config, "w_effort", d.w_effort, 0.0, true)?,
+        wall_margin: number(config, "wall_margin", d.wall_margin, 0.0, true)?,
+        iterations: count(config, "sqp", d.iterations, 0)?,
+        trust: d.trust,
+        max_agents: count(config, "max_agents", d.max_agents, 0)?,
+        separation,
+        proxemics,
+        safety_filter: param(config, "safety_filter", d.safety_filter)?,
+    })
 }
 
 fn p2(v: Vec2) -> P2 {
@@ -131,8 +235,9 @@ impl RrtMpc {
         }
     }
 
-    /// Starts, continues or adopts global plans; bounded work per tick.
-    fn update_plan(&mut self, tick: u64, me: P2, target: P2) {
+    /// Starts, continues or adopts global plans; bounded work per tick. `standing` are the
+    /// neighbours predicted to stand still (centre, radius).
+    fn update_plan(&mut self, tick: u64, me: P2, target: P2, standing: &[(P2, f64)]) {
         let end_moved = self.path.last().is_none_or(|e| e.dist(target) > 10.0);
         let pending_stale = self.pending.as_ref().is_some_and(|t| t.goal().dist(target) > 10.0);
         if pending_stale {
@@ -146,35 +251,87 @@ impl RrtMpc {
         }
         let cooled = tick >= self.last_replan + REPLAN_COOLDOWN;
         let far = me.dist(target) > self.rules.reach_distance;
-        if self.pending.is_none() && (end_moved || (far && cooled && (blind || stuck))) {
-            self.start_plan(tick, me, target);
+        // Someone standing on the next stretch of the path: the MPC alone would queue behind
+        // them for as long as they stand (its horizon is one second), so the path goes round.
+        let slow = self.last_action.0.abs() < 0.5;
+        let blocked = slow && far && cooled && !end_moved && self.pending.is_none() && self.path_blocked(me, standing);
+        if self.pending.is_none() && (end_moved || (far && cooled && (blind || stuck || blocked))) {
+            self.start_plan(tick, me, target, standing);
         }
         if let Some(tree) = self.pending.as_mut() {
             let left = self.rrt.iterations.saturating_sub(tree.iterations());
             tree.run(left.min(self.rrt_per_tick));
             if tree.iterations() >= self.rrt.iterations {
-                if let Some(p) = tree.path() {
-                    self.adopt(me, p.waypoints);
-                }
+                let found = tree.path();
                 self.pending = None;
+                match found {
+                    Some(p) => self.adopt(me, p.waypoints),
+                    // No way round the people standing there (a passage they fill): keep the
+                    // old path and wait, or, with no path at all, plan round the walls only.
+                    None if self.pending_round_people && self.path.is_empty() => {
+                        self.start_plan(tick, me, target, &[]);
+                    }
+                    None => {}
+                }
             }
         }
     }
 
-    fn start_plan(&mut self, tick: u64, me: P2, target: P2) {
+    /// Whether a standing neighbour is within reach of the path's next [`BLOCK_LOOKAHEAD`] px.
+    fn path_blocked(&self, me: P2, standing: &[(P2, f64)]) -> bool {
+        if standing.is_empty() {
+            return false;
+        }
+        let mut from = me;
+        let mut left = BLOCK_LOOKAHEAD;
+        for &to in self.path.iter().skip(self.cursor + 1) {
+            let len = from.dist(to);
+            let end = if len > left { from + (to - from) * (left / len) } else { to };
+            if standing.iter().any(|&(a, r)| segment_distance(a, from, end) < self.radius + r + STANDING_GAP) {
+                return true;
+            }
+            left -= len;
+            if left <= 0.0 {
+                break;
+            }
+            from = to;
+        }
+        false
+    }
+
+    /// The planning map with each standing neighbour as a square obstacle whose grown size keeps
+    /// [`STANDING_GAP`] beyond contact.
+    fn map_round(&self, standing: &[(P2, f64)]) -> Obstacles {
+        let mut walls = self.map.walls.clone();
+        for &(a, r) in standing {
+            let half = (self.radius + r + STANDING_GAP - self.map.clearance).max(1.0);
+            walls.push(Rect { min: P2::new(a.x - half, a.y - half), max: P2::new(a.x + half, a.y + half) });
+        }
+        Obstacles::new(self.map.width, self.map.height, walls, self.map.clearance)
+    }
+
+    fn start_plan(&mut self, tick: u64, me: P2, target: P2, standing: &[(P2, f64)]) {
         self.last_replan = tick;
-        let (Some(start), Some(goal)) = (self.map.nearest_free(me), self.map.nearest_free(target)) else {
+        let people = self.map_round(standing);
+        // Someone standing on the target itself: the plan cannot end there, so it ignores people.
+        let round_people = !standing.is_empty() && people.point_free(target);
+        let map = if round_people { &people } else { &self.map };
+        let (Some(start), Some(goal)) = (map.nearest_free(me), map.nearest_free(target)) else {
             self.path = vec![me, target];
             self.cursor = 0;
             return;
         };
-        if self.map.segment_free(start, goal) {
+        if map.segment_free(start, goal) {
             self.adopt(me, vec![start, goal]);
             return;
         }
         self.replans += 1;
         let cfg = RrtConfig { seed: self.seed ^ self.replans.wrapping_mul(0x9E37_79B9_7F4A_7C15), ..self.rrt.clone() };
-        self.pending = RrtStar::new(&self.map, start, goal, cfg);
+        self.pending = RrtStar::new(map, start, goal, cfg);
+        self.pending_round_people = round_people;
+        if self.pending.is_none() && round_people {
+            return self.start_plan(tick, me, target, &[]);
+        }
         if self.path.last().is_none_or(|e| e.dist(target) > 10.0) {
             // The old path leads elsewhere: stand until the tree is grown.
             self.path.clear();
@@ -210,13 +367,23 @@ impl RrtMpc {
     }
 }
 
-/// The `predictor` parameter: `cv`, or `rnn` with every asset read as a model (per goal or
-/// goal-conditioned); also how many past ticks per agent the predictor needs.
-fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize), String> {
+/// The `predictor` parameter: `cv`, `oracle` with the host's ghost tracks, or `rnn` with every
+/// asset read as a model (per goal or goal-conditioned); also how many past ticks per agent the
+/// predictor needs and how many ticks ahead it forecasts.
+fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, usize), String> {
     let name = config.param("predictor").unwrap_or("cv");
+    if name == "oracle" {
+        let asset = config.assets.iter().find(|a| a.name == "oracle-ghosts").ok_or(
+            "predictor `oracle` needs the ghosts' recordings, which the host attaches only to agents \
+             with `predictor = \"oracle\"` in sds run, tournaments and sessions",
+        )?;
+        let oracle = Oracle::from_bytes(&asset.data).map_err(|e| e.to_string())?;
+        return Ok((Box::new(oracle), 0, LONGEST_HORIZON));
+    }
     if name != "rnn" {
-        let p = predictor_by_name(name).ok_or_else(|| format!("unknown predictor `{name}`; known: cv, rnn"))?;
-        return Ok((p, 0));
+        let p = predictor_by_name(name)
+            .ok_or_else(|| format!("parameter `predictor`: unknown predictor `{name}`; known: cv, rnn, oracle"))?;
+        return Ok((p, 0, LONGEST_HORIZON));
     }
     if config.assets.is_empty() {
         return Err("predictor `rnn` needs model weights: give the agent `assets = { model = \"FILE.safetensors\" }` \
@@ -229,10 +396,65 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize),
         models.insert(model);
     }
     let ticks = models.history_ticks() + 1;
+    let forecast = models.horizon_ticks();
     // Each agent passes through the network every `rnn_refresh` ticks, staggered by id; in between
     // its cached forecast is shifted and rolled out from its newest pose. 12 ticks is one MPC step.
-    let refresh = param(config, "rnn_refresh", 12usize)?.max(1);
-    Ok((Box::new(RnnPredictor::with_refresh(models, refresh)), ticks))
+    let refresh = count(config, "rnn_refresh", 12, 1)?;
+    Ok((Box::new(RnnPredictor::with_refresh(models, refresh)), ticks, forecast))
+}
+
+/// Moves each reference point that a predicted neighbour will occupy at that step sideways off
+/// the path, to the side away from the neighbour (left when it stands exactly on the path), so
+/// the plan is led round someone standing on the path instead of queueing behind them for ever.
+fn shift_reference(
+    mut reference: Vec<P2>,
+    me: P2,
+    others: &[sds_planning::Prediction],
+    // The agent's radius plus the gap to keep beyond contact.
+    radius: f64,
+    step: usize,
+) -> Vec<P2> {
+    let mut prev = me;
+    for (i, r) in reference.iter_mut().enumerate() {
+        let along = *r - prev;
+        prev = *r;
+        let len = along.norm();
+        if len < 1e-9 {
+            continue;
+        }
+        let (dir, left) = (along * (1.0 / len), P2::new(-along.y / len, along.x / len));
+        for o in others {
+            let Some(&a) = o.positions.get(((i + 1) * step).saturating_sub(1)) else { continue };
+            let need = radius + o.radius;
+            let off = *r - a;
+            if off.norm() >= need {
+                continue;
+            }
+            let side = off.dot(left);
+            let sign = if side >= 0.0 { 1.0 } else { -1.0 };
+            // Keep the point's progress along the path; move it just clear of the neighbour.
+            let ahead = off.dot(dir);
+            let lateral = (need * need - ahead * ahead).max(0.0).sqrt();
+            *r = a + dir * ahead + left * (sign * lateral);
+        }
+    }
+    reference
+}
+
+/// Mean distance per tick along a forecast, px/tick.
+fn mean_speed(positions: &[P2]) -> f64 {
+    if positions.len() < 2 {
+        return 0.0;
+    }
+    positions.windows(2).map(|w| w[0].dist(w[1])).sum::<f64>() / (positions.len() - 1) as f64
+}
+
+/// Distance from `p` to the segment `a`-`b`.
+fn segment_distance(p: P2, a: P2, b: P2) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm2();
+    let t = if len2 > 1e-12 { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    p.dist(a + ab * t)
 }
 
 /// The goal a learned predictor conditions on; a point goal has no social meaning.
@@ -252,27 +474,11 @@ impl Agent for RrtMpc {
         if !matches!(config.kinematics, Kinematics::Unicycle) {
             return Err("rrt-mpc drives a unicycle; grid kinematics is not supported".into());
         }
-        let (predictor, history_ticks) = predictor_from_config(&config)?;
-        let d = MpcConfig::default();
-        let mpc_cfg = MpcConfig {
-            horizon: param(&config, "horizon", d.horizon)?.max(1),
-            step: param(&config, "step", d.step)?.max(1),
-            q_c: param(&config, "q_c", d.q_c)?,
-            kappa: param(&config, "kappa", d.kappa)?,
-            w_track: param(&config, "w_track", d.w_track)?,
-            w_smooth: param(&config, "w_smooth", d.w_smooth)?,
-            w_effort: param(&config, "w_effort", d.w_effort)?,
-            wall_margin: param(&config, "wall_margin", d.wall_margin)?,
-            iterations: param(&config, "sqp", d.iterations)?,
-            trust: d.trust,
-            max_agents: param(&config, "max_agents", d.max_agents)?,
-        };
-        let rrt = RrtConfig {
-            iterations: param(&config, "iterations", 2000usize)?,
-            seed: config.seed,
-            ..RrtConfig::default()
-        };
-        let clearance = config.radius + param(&config, "clearance", 5.0f64)?;
+        let (predictor, history_ticks, forecast) = predictor_from_config(&config)?;
+        let mpc_cfg = mpc_config(&config, forecast, predictor.name())?;
+        let rrt =
+            RrtConfig { iterations: count(&config, "iterations", 2000, 1)?, seed: config.seed, ..RrtConfig::default() };
+        let clearance = config.radius + number(&config, "clearance", 5.0, 0.0, true)?;
         let walls = config
             .map
             .walls
@@ -293,7 +499,7 @@ impl Agent for RrtMpc {
             gems: config.map.gems.iter().map(|g| (g.color, p2(g.position))).collect(),
             map,
             rrt,
-            rrt_per_tick: param(&config, "rrt_per_tick", 300usize)?.max(1),
+            rrt_per_tick: count(&config, "rrt_per_tick", 300, 1)?,
             mpc: Mpc::new(mpc_cfg),
             predictor,
             history: History::new(horizon_ticks.clamp(8, 64).max(history_ticks)),
@@ -305,10 +511,13 @@ impl Agent for RrtMpc {
             path: Vec::new(),
             cursor: 0,
             pending: None,
+            pending_round_people: false,
             last_replan: 0,
             progress_mark: (0, P2::new(f64::NAN, f64::NAN)),
             last_action: (0.0, 0.0),
             spots,
+            reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
+            standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -342,7 +551,26 @@ impl Agent for RrtMpc {
         if self.target.is_none_or(|t| t.dist(target) > 1e-9) {
             self.target = Some(target);
         }
-        self.update_plan(obs.tick, me, target);
+        let (steps, step) = (self.mpc.cfg.horizon, self.mpc.cfg.step);
+        let mut predictions = self.predictor.predict(&self.history, steps * step);
+        predictions.sort_by(|a, b| {
+            let da = a.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
+            let db = b.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
+            da.total_cmp(&db).then(a.id.cmp(&b.id))
+        });
+        predictions.truncate(self.mpc.cfg.max_agents);
+        // The faithful preset is the paper's planner: its global path ignores people.
+        let standing: Vec<(P2, f64)> = if self.mpc.cfg.separation.is_some() {
+            predictions
+                .iter()
+                .filter(|o| o.positions.first().is_some_and(|a| a.dist(me) < STANDING_RANGE))
+                .filter(|o| mean_speed(&o.positions[..o.positions.len().min(steps * step)]) < self.standing_speed)
+                .map(|o| (o.positions[0], o.radius))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.update_plan(obs.tick, me, target, &standing);
         if self.path.is_empty() {
             self.last_action = (0.0, 0.0);
             self.mpc.reset();
@@ -350,16 +578,13 @@ impl Agent for RrtMpc {
         }
 
         let cfg = &self.mpc.cfg;
-        let (steps, step) = (cfg.horizon, cfg.step);
         let spacing = 2.0 * step as f64;
         let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
-        let mut predictions = self.predictor.predict(&self.history, steps * step);
-        predictions.sort_by(|a, b| {
-            let da = a.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
-            let db = b.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
-            da.total_cmp(&db).then(a.id.cmp(&b.id))
-        });
-        predictions.truncate(cfg.max_agents);
+        let reference = if cfg.separation.is_some() && self.reference_gap > 0.0 {
+            shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
+        } else {
+            reference
+        };
         let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
         let problem = MpcProblem {
             state,

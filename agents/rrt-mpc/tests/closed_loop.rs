@@ -1,41 +1,11 @@
 //! Closed-loop runs of the agent in a tiny native simulator of the unicycle with wall stops.
 
 use sds_rrt_mpc::RrtMpc;
-use sds_sdk::{
-    Agent, Config, Gem, GemColor, Goal, GoalKind, GoalRules, Kinematics, Motion, Observation, Other, Pose, Rect,
-    StaticMap, Vec2,
-};
+use sds_sdk::{Agent, Config, Goal, GoalKind, Kinematics, Motion, Observation, Other, Pose, StaticMap, Vec2};
+// The walkers' test map and rules: the same three rooms, gems and goal rules as the scenarios.
+use sds_walker::testing::{rules, three_rooms};
 
 const RADIUS: f64 = 10.0;
-
-fn rect(x: f64, y: f64, w: f64, h: f64) -> Rect {
-    Rect { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) }
-}
-
-fn three_rooms() -> StaticMap {
-    StaticMap {
-        width: 600.0,
-        height: 600.0,
-        walls: vec![rect(0.0, 290.0, 240.0, 20.0), rect(360.0, 290.0, 240.0, 20.0), rect(290.0, 0.0, 20.0, 310.0)],
-        gems: vec![
-            Gem { color: GemColor::Green, position: Vec2::new(150.0, 500.0), radius: 8.0 },
-            Gem { color: GemColor::Blue, position: Vec2::new(70.0, 220.0), radius: 8.0 },
-            Gem { color: GemColor::Red, position: Vec2::new(520.0, 80.0), radius: 8.0 },
-        ],
-        rooms: vec![],
-    }
-}
-
-fn rules() -> GoalRules {
-    GoalRules {
-        reach_distance: 15.0,
-        isolate_distance: 150.0,
-        isolate_hold: 180,
-        socialize_distance: 50.0,
-        socialize_hold: 180,
-        personal_space: 40.0,
-    }
-}
 
 fn config(seed: u64, goal: Goal, params: &[(&str, &str)]) -> Config {
     Config {
@@ -154,49 +124,84 @@ fn east_room_start_goes_through_the_other_passage() {
     check_reaches(7, Pose { x: 400.0, y: 100.0, theta: 0.0 }, green(), &[]);
 }
 
-#[test]
-fn walks_round_a_standing_agent_on_the_straight_line() {
-    let goal = Goal { kind: GoalKind::Point, target: Some(Vec2::new(200.0, 150.0)) };
-    let blocker = Other {
-        id: 9,
-        pose: Pose { x: 150.0, y: 150.0, theta: 0.0 },
+/// Someone standing still at `(x, y)`, as a ghost whose goal is hidden.
+fn standing(id: u32, x: f64, y: f64) -> Other {
+    Other {
+        id,
+        pose: Pose { x, y, theta: 0.0 },
         last_action: Some(Motion::Unicycle(sds_sdk::UnicycleAction { v_p: 0.0, v_r: 0.0 })),
         radius: RADIUS,
         ghost: true,
         goal: None,
-    };
-    let mut agent = RrtMpc::init(config(3, goal, &[])).expect("init");
-    let start = Pose { x: 80.0, y: 150.0, theta: 0.0 };
+    }
+}
+
+/// Drives the agent from `start` towards the point `to` among `others` (who stand still) for at
+/// most `ticks`: whether it got within 15 px, the closest centre distance to any of them, and
+/// where it ended.
+fn drive_among(agent: &mut RrtMpc, start: Pose, to: Vec2, others: &[Other], ticks: u64) -> (bool, f64, Pose) {
+    let goal = Goal { kind: GoalKind::Point, target: Some(to) };
     let mut pose = start;
     let mut closest = f64::INFINITY;
-    let mut reached = false;
-    for tick in 0..900 {
+    for tick in 0..ticks {
         let obs = Observation {
             tick,
             pose,
             last_action: None,
             goal,
             goal_progress: 0.0,
-            others: vec![blocker],
+            others: others.to_vec(),
             keys: vec![],
         };
         let (v, w) = agent.act(&obs).as_unicycle().expect("unicycle");
         let (s, c) = pose.theta.to_radians().sin_cos();
         pose = Pose { x: pose.x + v * c, y: pose.y + v * s, theta: sds_sdk::wrap_degrees(pose.theta + w) };
-        closest = closest.min(pose.position().distance(blocker.pose.position()));
-        if pose.position().distance(Vec2::new(200.0, 150.0)) <= 15.0 {
-            reached = true;
-            break;
+        for o in others {
+            closest = closest.min(pose.position().distance(o.pose.position()));
+        }
+        if pose.position().distance(to) <= 15.0 {
+            return (true, closest, pose);
         }
     }
-    assert!(reached, "did not get past the standing agent, ended at {pose:?}");
+    (false, closest, pose)
+}
+
+#[test]
+fn walks_round_a_standing_agent_on_the_straight_line() {
+    let to = Vec2::new(200.0, 150.0);
+    let goal = Goal { kind: GoalKind::Point, target: Some(to) };
+    let mut agent = RrtMpc::init(config(3, goal, &[])).expect("init");
+    let start = Pose { x: 80.0, y: 150.0, theta: 0.0 };
+    let (reached, closest, end) = drive_among(&mut agent, start, to, &[standing(9, 150.0, 150.0)], 900);
+    assert!(reached, "did not get past the standing agent, ended at {end:?}");
     assert!(closest >= 2.0 * RADIUS, "touched the standing agent: closest centre distance {closest}");
 }
 
 #[test]
 fn unknown_predictor_refuses_to_play() {
     let err = RrtMpc::init(config(0, green(), &[("predictor", "crystal-ball")])).err();
-    assert_eq!(err.as_deref(), Some("unknown predictor `crystal-ball`; known: cv, rnn"));
+    assert_eq!(err.as_deref(), Some("parameter `predictor`: unknown predictor `crystal-ball`; known: cv, rnn, oracle"));
+}
+
+#[test]
+fn bad_numbers_refuse_to_play_naming_the_parameter() {
+    for (key, value, says) in [
+        ("preset", "lazy", "parameter `preset`: unknown preset `lazy`; known: social, faithful"),
+        ("q_c", "-1", "parameter `q_c`: -1 must be a finite number at least 0"),
+        ("w_track", "nan", "parameter `w_track`: NaN must be a finite number at least 0"),
+        ("kappa", "0", "parameter `kappa`: 0 must be a finite number above 0"),
+        ("horizon", "0", "parameter `horizon`: 0 must be at least 1"),
+        (
+            "horizon",
+            "60",
+            "parameter `horizon`: 60 steps × 6 ticks = 360 ticks is longer than the `cv` forecast of 300 ticks",
+        ),
+        ("margin", "-2", "parameter `margin`: -2 must be a finite number at least 0"),
+    ] {
+        let err = RrtMpc::init(config(0, green(), &[(key, value)])).err();
+        assert_eq!(err.as_deref(), Some(says), "{key} = {value}");
+    }
+    assert!(RrtMpc::init(config(0, green(), &[("preset", "faithful"), ("horizon", "5")])).is_ok());
 }
 
 #[test]
@@ -276,4 +281,24 @@ fn socialize_stops_near_someone_without_touching() {
     let run = simulate(&mut agent, &three_rooms(), Pose { x: 150.0, y: 400.0, theta: 0.0 }, goal, &[friend], 900);
     let d = friend.pose.position().distance(run.end);
     assert!(d < 50.0 && d > 2.0 * RADIUS, "ended {d} px from the friend at {:?}", run.end);
+}
+
+/// Two people standing shoulder to shoulder across the straight line, 10 px apart (too narrow
+/// to pass between), with the given `standing_speed`: whether the agent got round them, how close
+/// it came to either, and where it ended.
+fn round_a_standing_pair(standing_speed: &str) -> (bool, f64, Pose) {
+    let to = Vec2::new(240.0, 150.0);
+    let goal = Goal { kind: GoalKind::Point, target: Some(to) };
+    let mut agent = RrtMpc::init(config(5, goal, &[("standing_speed", standing_speed)])).expect("init");
+    let start = Pose { x: 60.0, y: 150.0, theta: 0.0 };
+    drive_among(&mut agent, start, to, &[standing(8, 160.0, 135.0), standing(9, 160.0, 165.0)], 1200)
+}
+
+// With `standing_speed = 0` (no routing round people) the MPC alone queues behind the pair at
+// x = 132 for the whole 20 s: the horizon of one second sees no way round a 50 px barrier.
+#[test]
+fn replans_round_people_standing_across_the_path() {
+    let (reached, closest, end) = round_a_standing_pair("0.2");
+    assert!(reached, "did not get round the standing pair, ended at {end:?}");
+    assert!(closest >= 2.0 * RADIUS, "touched a standing person: closest centre distance {closest}");
 }

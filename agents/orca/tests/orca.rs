@@ -1,0 +1,38 @@
+//! The `orca` agent natively, in the walkers' small closed loop: bounds, walls, head-on
+//! encounters, routing through the passages, and the init errors (the checks every walker model
+//! shares, in `sds_walker::testing::checks`).
+
+use proptest::prelude::*;
+use sds_orca::Orca;
+use sds_walker::testing::checks;
+
+#[test]
+fn every_room_reaches_every_gem_through_the_passages() {
+    checks::every_room_reaches_every_gem::<Orca>();
+}
+
+#[test]
+fn bad_goals_and_params_are_init_errors_naming_the_field() {
+    checks::bad_goals_and_params_are_init_errors::<Orca>(
+        "speed, time_horizon, obstacle_horizon, neighbour_distance, max_neighbours, margin, responsibility",
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn head_on_in_open_space_never_touches(offset in -8.0..8.0f64, speed in 0.6..2.0f64, gap in 200.0..400.0f64) {
+        let r = checks::head_on::<Orca>(offset, speed, gap, 900);
+        prop_assert!(r.actions_ok);
+        prop_assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
+        prop_assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
+    }
+
+    #[test]
+    fn a_crowd_never_ends_a_tick_in_a_wall(seed in 0u64..1000, n in 2usize..7) {
+        let r = checks::crowd::<Orca>(seed, n);
+        prop_assert!(r.actions_ok);
+        prop_assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+    }
+}

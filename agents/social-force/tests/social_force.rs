@@ -1,0 +1,42 @@
+//! The `social-force` agent natively, in the walkers' small closed loop: bounds, walls, head-on
+//! encounters, routing through the passages, and the init errors (the checks every walker model
+//! shares, in `sds_walker::testing::checks`).
+
+use proptest::prelude::*;
+use sds_social_force::SocialForce;
+use sds_walker::testing::checks;
+
+#[test]
+fn every_room_reaches_every_gem_through_the_passages() {
+    checks::every_room_reaches_every_gem::<SocialForce>();
+}
+
+#[test]
+fn bad_goals_and_params_are_init_errors_naming_the_field() {
+    checks::bad_goals_and_params_are_init_errors::<SocialForce>("speed, tau, a, b, k, lambda, noise, bias, margin");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    // Walking speeds, 0.7 to 1.8 m/s at 50 px/m (the published mean is 1.34): the forces reach about 5 B
+    // (20 px) beyond contact, too short to stop two people closing at 3 m/s or more (docs/DESIGN.md).
+    fn head_on_in_open_space_never_touches(offset in -8.0..8.0f64, speed in 0.6..1.5f64, gap in 200.0..400.0f64) {
+        // Negotiating a near-symmetric head-on slows both walkers (at 0.6 px/tick and a 386 px gap
+        // they arrive after 1158 ticks against 743 at full speed), so the budget scales with the trip:
+        // the claim here is arrival without contact, not a time.
+        let budget = (3.0 * (gap + 60.0) / speed + 300.0) as u64;
+        let r = checks::head_on::<SocialForce>(offset, speed, gap, budget);
+        prop_assert!(r.actions_ok);
+        prop_assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
+        prop_assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
+    }
+
+    #[test]
+    fn a_crowd_never_ends_a_tick_in_a_wall(seed in 0u64..1000, n in 2usize..7) {
+        let r = checks::crowd::<SocialForce>(seed, n);
+        prop_assert!(r.actions_ok);
+        prop_assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+    }
+}

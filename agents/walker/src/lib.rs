@@ -1,0 +1,82 @@
+//! Shared plumbing of the velocity-based walkers (`orca`, `social-force`): what to walk to, how to get there through the passages, and how a unicycle realises a wanted velocity.
+//!
+//! Both models think in holonomic velocities (px/tick); this crate supplies the preferred
+//! velocity they start from ([`Walker::preferred_velocity`]), the others as discs with velocities
+//! ([`neighbours`]), and the conversion of the model's answer into a legal `(v_p, v_r)`
+//! ([`unicycle::track`]). It names only the SDK's plain types, so it runs natively in tests
+//! exactly as inside the components.
+
+pub mod error;
+pub mod goal;
+pub mod params;
+pub mod route;
+pub mod scene;
+pub mod testing;
+pub mod unicycle;
+
+pub use error::SetupError;
+pub use goal::{Goals, Intent};
+pub use params::Params;
+pub use route::Router;
+pub use scene::{Neighbour, neighbours};
+pub use sds_planning::P2;
+pub use unicycle::{Tracker, WallGuard};
+
+use sds_sdk::{Config, Kinematics, Observation};
+
+/// Margin, beyond the radius, that routes keep from walls by default: the centre band of a 50 px
+/// passage stays 24 px wide for a 10 px disc, enough to pass someone coming the other way.
+pub const ROUTE_MARGIN: f64 = 3.0;
+
+/// Distance from the final target within which the preferred speed ramps down, in pixels.
+pub const ARRIVAL: f64 = 20.0;
+
+/// Goal, route and speed: everything a velocity-based walker needs before its own model.
+#[derive(Debug, Clone)]
+pub struct Walker {
+    /// Preferred (desired) speed in px/tick.
+    pub speed: f64,
+    /// The agent's radius in pixels.
+    pub radius: f64,
+    /// The goal logic.
+    pub goals: Goals,
+    /// Routing through the passages.
+    pub router: Router,
+    /// The real walls, for the tracker's guard and the models' wall terms.
+    pub guard: WallGuard,
+}
+
+impl Walker {
+    /// Builds the shared part of a walker from its configuration, refusing goals it cannot reach.
+    pub fn new(config: &Config, speed: f64, route_margin: f64) -> Result<Self, SetupError> {
+        if let Kinematics::Grid(_) = config.kinematics {
+            return Err(SetupError::Grid);
+        }
+        let radius = config.radius;
+        let router = Router::new(&config.map, radius + route_margin);
+        let guard = WallGuard::new(&config.map, radius);
+        let goals = Goals::new(config, &router)?;
+        Ok(Self { speed, radius, goals, router, guard })
+    }
+
+    /// The velocity (px/tick) the walker would take with nobody around: along the route to its
+    /// current intent at the preferred speed, slowing on arrival; zero when holding still.
+    pub fn preferred_velocity(&mut self, obs: &Observation, others: &[Neighbour]) -> P2 {
+        let pos = P2::new(obs.pose.x, obs.pose.y);
+        match self.goals.intent(obs.tick, pos, others, &self.router) {
+            Intent::Hold => P2::default(),
+            Intent::Go { target, stop_within } => {
+                let Some((aim, remaining)) = self.router.next_waypoint(pos, target) else {
+                    return P2::default();
+                };
+                let to = aim - pos;
+                let len = to.norm();
+                if len < 1e-9 {
+                    return P2::default();
+                }
+                let ramp = ((remaining - stop_within) / ARRIVAL).clamp(0.0, 1.0);
+                to * (self.speed * ramp / len)
+            }
+        }
+    }
+}

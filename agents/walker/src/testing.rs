@@ -1,0 +1,320 @@
+//! Native test doubles for the walkers: configurations in the SDK's types and a small closed loop
+//! of eq. 6 with no wall resolution, so a walker that would enter a wall is caught, not stopped.
+
+use sds_sdk::{
+    Config, Gem, GemColor, Goal, GoalKind, GoalRules, Kinematics, Motion, Observation, Other, Pose, Rect, Room,
+    StaticMap, UnicycleAction, Vec2,
+};
+
+use crate::scene::heading_vector;
+use crate::{P2, WallGuard};
+
+fn rect(x: f64, y: f64, w: f64, h: f64) -> Rect {
+    Rect { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) }
+}
+
+/// The three-rooms map with its gems and rooms.
+pub fn three_rooms() -> StaticMap {
+    StaticMap {
+        width: 600.0,
+        height: 600.0,
+        walls: vec![rect(0.0, 290.0, 240.0, 20.0), rect(360.0, 290.0, 240.0, 20.0), rect(290.0, 0.0, 20.0, 310.0)],
+        gems: vec![
+            Gem { color: GemColor::Green, position: Vec2::new(150.0, 500.0), radius: 8.0 },
+            Gem { color: GemColor::Blue, position: Vec2::new(70.0, 220.0), radius: 8.0 },
+            Gem { color: GemColor::Red, position: Vec2::new(520.0, 80.0), radius: 8.0 },
+        ],
+        rooms: vec![
+            Room { name: "west".into(), area: rect(0.0, 0.0, 290.0, 290.0) },
+            Room { name: "east".into(), area: rect(310.0, 0.0, 290.0, 290.0) },
+            Room { name: "north".into(), area: rect(0.0, 310.0, 600.0, 290.0) },
+        ],
+    }
+}
+
+/// An empty 600 x 600 world.
+pub fn open() -> StaticMap {
+    StaticMap { width: 600.0, height: 600.0, walls: vec![], gems: vec![], rooms: vec![] }
+}
+
+/// The scenario defaults for goal rules.
+pub fn rules() -> GoalRules {
+    GoalRules {
+        reach_distance: 15.0,
+        isolate_distance: 150.0,
+        isolate_hold: 180,
+        socialize_distance: 50.0,
+        socialize_hold: 180,
+        personal_space: 40.0,
+    }
+}
+
+/// A goal of `kind`, with `target` for point goals.
+pub fn goal(kind: GoalKind, target: Option<(f64, f64)>) -> Goal {
+    Goal { kind, target: target.map(|(x, y)| Vec2::new(x, y)) }
+}
+
+/// A unicycle configuration of radius 10 on `map`.
+pub fn config(id: u32, map: StaticMap, goal: Goal, params: &[(&str, &str)], seed: u64) -> Config {
+    Config {
+        id,
+        name: format!("walker-{id}"),
+        kinematics: Kinematics::Unicycle,
+        radius: 10.0,
+        goal,
+        map,
+        rules: rules(),
+        params: params.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect(),
+        seed,
+        assets: vec![],
+        dt: 1.0 / 60.0,
+        time_limit: 3600,
+    }
+}
+
+/// A body's controller in the test loop.
+pub type Policy = Box<dyn FnMut(&Observation) -> (f64, f64)>;
+
+/// One walker in the loop: its policy, goal and state.
+pub struct Body {
+    /// Answers an observation with `(v_p, v_r)`.
+    pub policy: Policy,
+    /// Its goal as the observation shows it.
+    pub goal: Goal,
+    /// Where it is.
+    pub pose: Pose,
+    /// Its last action.
+    pub last: Option<(f64, f64)>,
+    /// The tick it reached its target, if it did.
+    pub arrived: Option<u64>,
+}
+
+/// What a closed loop measured.
+#[derive(Debug, Clone, Default)]
+pub struct Report {
+    /// Smallest centre distance between two walkers still walking.
+    pub min_pair: f64,
+    /// Smallest gap between a disc and a wall or bound (negative inside).
+    pub min_wall_gap: f64,
+    /// Every action was finite and within [-2, 2].
+    pub actions_ok: bool,
+    /// Ticks at which each walker reached its target (`None`: never).
+    pub arrived: Vec<Option<u64>>,
+}
+
+/// Runs `bodies` on `map` for at most `ticks` ticks; a walker within `reach` of its target leaves.
+pub fn run(map: &StaticMap, bodies: &mut [Body], ticks: u64, reach: f64) -> Report {
+    let guard = WallGuard::new(map, 0.0);
+    let mut report = Report { min_pair: f64::INFINITY, min_wall_gap: f64::INFINITY, actions_ok: true, arrived: vec![] };
+    for tick in 0..ticks {
+        let live: Vec<usize> = (0..bodies.len()).filter(|&i| bodies[i].arrived.is_none()).collect();
+        if live.is_empty() {
+            break;
+        }
+        let mut actions = Vec::with_capacity(live.len());
+        for &i in &live {
+            let me = bodies[i].pose;
+            let mut others: Vec<Other> = live
+                .iter()
+                .filter(|&&j| j != i)
+                .map(|&j| Other {
+                    id: j as u32,
+                    pose: bodies[j].pose,
+                    last_action: bodies[j].last.map(|(v_p, v_r)| Motion::Unicycle(UnicycleAction { v_p, v_r })),
+                    radius: 10.0,
+                    ghost: false,
+                    goal: None,
+                })
+                .collect();
+            let d = |o: &Other| (o.pose.x - me.x).hypot(o.pose.y - me.y);
+            others.sort_by(|a, b| d(a).total_cmp(&d(b)).then(a.id.cmp(&b.id)));
+            let obs = Observation {
+                tick,
+                pose: me,
+                last_action: bodies[i].last.map(|(v_p, v_r)| Motion::Unicycle(UnicycleAction { v_p, v_r })),
+                goal: bodies[i].goal,
+                goal_progress: 0.0,
+                others,
+                keys: vec![],
+            };
+            actions.push((bodies[i].policy)(&obs));
+        }
+        for (&i, &(v_p, v_r)) in live.iter().zip(&actions) {
+            let ok = v_p.is_finite() && v_r.is_finite() && v_p.abs() <= 2.0 && v_r.abs() <= 2.0;
+            report.actions_ok &= ok;
+            let (v_p, v_r) = if ok { (v_p, v_r) } else { (0.0, 0.0) };
+            let b = &mut bodies[i];
+            let p = P2::new(b.pose.x, b.pose.y) + heading_vector(b.pose.theta) * v_p;
+            b.pose = Pose { x: p.x, y: p.y, theta: sds_sdk::wrap_degrees(b.pose.theta + v_r) };
+            b.last = Some((v_p, v_r));
+            report.min_wall_gap = report.min_wall_gap.min(guard.wall_distance(p) - 10.0);
+        }
+        for (n, &i) in live.iter().enumerate() {
+            for &j in &live[n + 1..] {
+                let d = (bodies[i].pose.x - bodies[j].pose.x).hypot(bodies[i].pose.y - bodies[j].pose.y);
+                report.min_pair = report.min_pair.min(d);
+            }
+        }
+        for &i in &live {
+            let b = &mut bodies[i];
+            if let Some(t) = b.goal.target
+                && (b.pose.x - t.x).hypot(b.pose.y - t.y) <= reach
+            {
+                b.arrived = Some(tick + 1);
+            }
+        }
+    }
+    report.arrived = bodies.iter().map(|b| b.arrived).collect();
+    report
+}
+
+/// A walker of type `A` built from `config`, standing at `pose`.
+///
+/// # Panics
+/// When `A` refuses the configuration: a test double has no one to report to.
+pub fn body<A: sds_sdk::Agent>(config: Config, pose: Pose) -> Body {
+    let goal = match config.goal.kind {
+        GoalKind::BlueGem | GoalKind::GreenGem | GoalKind::RedGem => {
+            let color = match config.goal.kind {
+                GoalKind::BlueGem => GemColor::Blue,
+                GoalKind::GreenGem => GemColor::Green,
+                _ => GemColor::Red,
+            };
+            let gem = config.map.gems.iter().find(|g| g.color == color).map(|g| g.position);
+            Goal { kind: config.goal.kind, target: gem }
+        }
+        _ => config.goal,
+    };
+    let name = config.name.clone();
+    let mut agent = A::init(config).unwrap_or_else(|e| panic!("{name} refused: {e}"));
+    let policy = move |obs: &Observation| agent.act(obs).as_unicycle().unwrap_or((f64::NAN, f64::NAN));
+    Body { policy: Box::new(policy), goal, pose, last: None, arrived: None }
+}
+
+/// The checks every walker model passes, shared by their test suites so that each model is held
+/// to the same scenes: call them with the model's type.
+pub mod checks {
+    use sds_sdk::{Agent, GoalKind, Pose, Rect, StaticMap, Vec2};
+
+    use super::{Body, Report, body, config, goal, open, run, three_rooms};
+
+    fn walker<A: Agent + 'static>(id: u32, kind: GoalKind, at: (f64, f64, f64)) -> Body {
+        let cfg = config(id, three_rooms(), goal(kind, None), &[], u64::from(id) + 1);
+        body::<A>(cfg, Pose { x: at.0, y: at.1, theta: at.2 })
+    }
+
+    /// From each room, every gem is reached through the passages without touching a wall.
+    ///
+    /// # Panics
+    /// When a walker does not arrive within 30 s or touches a wall.
+    pub fn every_room_reaches_every_gem<A: Agent + 'static>() {
+        for (i, at) in [(100.0, 150.0, 0.0), (450.0, 100.0, 90.0), (300.0, 450.0, -90.0)].into_iter().enumerate() {
+            for kind in [GoalKind::GreenGem, GoalKind::BlueGem, GoalKind::RedGem] {
+                let mut bodies = vec![walker::<A>(i as u32, kind, at)];
+                let r = run(&three_rooms(), &mut bodies, 1800, 15.0);
+                assert!(r.arrived[0].is_some(), "{at:?} -> {kind:?} never arrived");
+                assert!(r.min_wall_gap >= 0.0, "{at:?} -> {kind:?}: wall gap {}", r.min_wall_gap);
+            }
+        }
+    }
+
+    fn check_init_error<A: Agent>(
+        map: StaticMap,
+        kind: GoalKind,
+        target: Option<(f64, f64)>,
+        params: &[(&str, &str)],
+        want: &str,
+    ) {
+        let got = A::init(config(0, map, goal(kind, target), params, 1)).err();
+        assert_eq!(got.as_deref(), Some(want));
+    }
+
+    /// Goals outside the world, inside a wall or unreachable, parameters out of range or unknown,
+    /// and a gem the map lacks are `init` errors naming the field; `known` lists the model's
+    /// parameters as its unknown-parameter error does.
+    ///
+    /// # Panics
+    /// When an error differs from the expected text.
+    pub fn bad_goals_and_params_are_init_errors<A: Agent>(known: &str) {
+        check_init_error::<A>(
+            open(),
+            GoalKind::Point,
+            Some((700.0, 10.0)),
+            &[],
+            "goal.target: [700, 10] is outside the 600 x 600 world",
+        );
+        check_init_error::<A>(
+            three_rooms(),
+            GoalKind::Point,
+            Some((300.0, 100.0)),
+            &[],
+            "goal point: [300, 100] is inside a wall: no spot within reach_distance 15 px is free for radius 10",
+        );
+        let mut sealed = three_rooms();
+        sealed.walls.push(Rect { min: Vec2::new(240.0, 290.0), max: Vec2::new(360.0, 310.0) });
+        sealed.walls.push(Rect { min: Vec2::new(0.0, 200.0), max: Vec2::new(290.0, 210.0) });
+        check_init_error::<A>(
+            sealed,
+            GoalKind::BlueGem,
+            None,
+            &[],
+            "goal blue-gem: [70, 220] is unreachable from room `west`",
+        );
+        check_init_error::<A>(open(), GoalKind::Isolate, None, &[("speed", "3")], "params.speed: 3 is outside [0, 2]");
+        check_init_error::<A>(
+            open(),
+            GoalKind::Isolate,
+            None,
+            &[("sped", "1")],
+            &format!("params.sped: unknown parameter (known: {known})"),
+        );
+        check_init_error::<A>(open(), GoalKind::GreenGem, None, &[], "goal: the map has no green-gem");
+    }
+
+    /// Two walkers of type `A` at `speed` px/tick, `gap` px apart and `offset` px off one line,
+    /// walking at each other in open space for at most `ticks`.
+    pub fn head_on<A: Agent + 'static>(offset: f64, speed: f64, gap: f64, ticks: u64) -> Report {
+        let speed = speed.to_string();
+        let params = [("speed", speed.as_str())];
+        let (a, b) = (300.0 - gap / 2.0, 300.0 + gap / 2.0);
+        let mut bodies = vec![
+            body::<A>(
+                config(0, open(), goal(GoalKind::Point, Some((b + 60.0, 300.0))), &params, 1),
+                Pose { x: a, y: 300.0, theta: 0.0 },
+            ),
+            body::<A>(
+                config(1, open(), goal(GoalKind::Point, Some((a - 60.0, 300.0 + offset))), &params, 2),
+                Pose { x: b, y: 300.0 + offset, theta: -180.0 },
+            ),
+        ];
+        run(&open(), &mut bodies, ticks, 15.0)
+    }
+
+    /// `n` walkers of type `A` with goals and headings drawn from `seed`, in the three rooms for
+    /// 10 s.
+    pub fn crowd<A: Agent + 'static>(seed: u64, n: usize) -> Report {
+        let map = three_rooms();
+        let starts = [
+            (60.0, 60.0),
+            (200.0, 240.0),
+            (400.0, 60.0),
+            (560.0, 250.0),
+            (80.0, 560.0),
+            (300.0, 400.0),
+            (520.0, 520.0),
+        ];
+        let kinds = [GoalKind::GreenGem, GoalKind::BlueGem, GoalKind::RedGem, GoalKind::Isolate, GoalKind::Socialize];
+        let mut bodies: Vec<Body> = (0..n)
+            .map(|i| {
+                let s = starts[(i + seed as usize) % starts.len()];
+                let kind = kinds[(i * 7 + seed as usize) % kinds.len()];
+                let theta = ((seed * 37 + i as u64 * 101) % 360) as f64 - 180.0;
+                body::<A>(
+                    config(i as u32, map.clone(), goal(kind, None), &[], seed + i as u64),
+                    Pose { x: s.0, y: s.1, theta },
+                )
+            })
+            .collect();
+        run(&map, &mut bodies, 600, 15.0)
+    }
+}
