@@ -2,12 +2,14 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
 use sds_core::agent::Controller;
 use sds_core::episode::Setup;
 use sds_host::{Host, HostConfig, Limits, Plugin};
+
+use crate::agentlog::{LogSink, Logged};
 
 /// Where compiled components are cached between runs.
 pub fn cache_dir() -> Option<PathBuf> {
@@ -25,6 +27,16 @@ pub struct Agents {
     /// `--agent NAME=FILE.wasm` overrides: a kind (or an agent's name) replaced by a file.
     overrides: BTreeMap<String, PathBuf>,
     plugins: Mutex<BTreeMap<String, Plugin>>,
+    /// Where WASM agents' log lines and faults go, when someone reads them.
+    log: Option<LogTo>,
+}
+
+/// Which sink a controller's lines go to.
+enum LogTo {
+    /// One sink for every controller.
+    Shared(LogSink),
+    /// The sink of the thread that builds the controller ([`crate::agentlog::thread_sink`]).
+    Thread,
 }
 
 /// True when a kind names a file rather than a bundled agent.
@@ -36,7 +48,19 @@ impl Agents {
     /// A resolver with the on-disk compile cache.
     pub fn new(base: Option<PathBuf>, overrides: BTreeMap<String, PathBuf>) -> Result<Self> {
         let host = Host::new(HostConfig { cache_dir: cache_dir(), ..HostConfig::default() })?;
-        Ok(Self { host, base, overrides, plugins: Mutex::new(BTreeMap::new()) })
+        Ok(Self { host, base, overrides, plugins: Mutex::new(BTreeMap::new()), log: None })
+    }
+
+    /// Sends every controller's log lines and faults to `sink` from now on.
+    pub fn with_log(mut self, sink: LogSink) -> Self {
+        self.log = Some(LogTo::Shared(sink));
+        self
+    }
+
+    /// Sends each controller's log lines and faults to the sink of the thread that builds it.
+    pub fn with_thread_log(mut self) -> Self {
+        self.log = Some(LogTo::Thread);
+        self
     }
 
     fn plugin(&self, setup: &Setup) -> Result<Plugin> {
@@ -58,7 +82,13 @@ impl Agents {
         }
         let plugin = match file {
             Some(path) => {
-                self.host.load_file(&path).with_context(|| format!("agent `{name}`: loading {}", path.display()))?
+                // Read here rather than by the host, so the file is bounded like every other read.
+                let context = || format!("agent `{name}`: loading {}", path.display());
+                note_compile(&self.host, &path);
+                let bytes = crate::bounded::read(&path, crate::bounded::Kind::Asset).with_context(context)?;
+                let stem =
+                    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned());
+                self.host.load(&stem, &bytes).with_context(context)?
             }
             None => {
                 let bytes = sds_bundled::bundled(&kind).ok_or_else(|| {
@@ -78,8 +108,35 @@ impl Agents {
     pub fn controller(&self, setup: &Setup) -> Result<Box<dyn Controller>> {
         let plugin = self.plugin(setup)?;
         let limits = Limits::from_scenario(&setup.limits);
-        Ok(Box::new(plugin.controller(limits)))
+        let controller = plugin.controller(limits);
+        let sink = match &self.log {
+            Some(LogTo::Shared(sink)) => Arc::clone(sink),
+            Some(LogTo::Thread) => crate::agentlog::thread_sink(),
+            None => return Ok(Box::new(controller)),
+        };
+        Ok(Box::new(Logged::new(controller, &setup.config.name, sink)))
     }
+}
+
+/// Components from this size on take seconds to compile, so their first load says so.
+const NOTE_COMPILE_BYTES: u64 = 1 << 20;
+
+/// Prints "compiling NAME (18 MB, first time only)" before a large component's first compile.
+pub fn note_compile(host: &Host, path: &Path) {
+    let large = std::fs::metadata(path).is_ok_and(|m| m.len() >= NOTE_COMPILE_BYTES);
+    // A read error here is reported by the load that follows.
+    if let Some(bytes) = large.then(|| std::fs::read(path).ok()).flatten()
+        && !host.is_cached(&bytes)
+    {
+        let name = path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned());
+        let mb = bytes.len() as f64 / 1e6;
+        eprintln!("compiling {name} ({mb:.0} MB, first time only)");
+    }
+}
+
+/// A host with the on-disk compile cache, for `sds agent check`.
+pub fn cached_host() -> Result<Host> {
+    Ok(Host::new(HostConfig { cache_dir: cache_dir(), ..HostConfig::default() })?)
 }
 
 /// Parses `NAME=FILE.wasm` (or `NAME=KIND`, a bundled agent) pairs given with `--agent`.

@@ -1,9 +1,12 @@
 //! The scenario catalogue: bundled scenarios and maps compiled into the binary, or files on disk.
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use sds_core::scenario::{Scenario, parse_scenario};
+
+use crate::bounded;
 
 /// Scenario files shipped in `scenarios/`, embedded so `sds` works from any directory.
 pub const SCENARIOS: &[(&str, &str)] = &[
@@ -39,15 +42,38 @@ pub struct Loaded {
 }
 
 /// Resolves a named map: `maps/<name>.toml` next to the scenario file first, then the bundled maps.
-fn map_loader(base: Option<PathBuf>) -> impl Fn(&str) -> Option<(String, String)> {
+///
+/// A map file that exists but cannot be read (binary, too large, a FIFO) is not silently replaced
+/// by a bundled map: its error is kept in `failure` and reported instead of "no map named".
+fn map_loader<'a>(
+    base: Option<PathBuf>,
+    failure: &'a RefCell<Option<bounded::ReadError>>,
+) -> impl Fn(&str) -> Option<(String, String)> + 'a {
     move |name: &str| {
         if let Some(dir) = &base {
             let path = dir.join("maps").join(format!("{name}.toml"));
-            if let Ok(text) = std::fs::read_to_string(&path) {
-                return Some((path.display().to_string(), text));
+            match bounded::read_text(&path, bounded::Kind::Config) {
+                Ok(text) => return Some((path.display().to_string(), text)),
+                Err(e) if e.is_not_found() => {}
+                Err(e) => {
+                    *failure.borrow_mut() = Some(e);
+                    return None;
+                }
             }
         }
         MAPS.iter().find(|(n, _)| *n == name).map(|(n, t)| (format!("<bundled>/maps/{n}.toml"), t.to_string()))
+    }
+}
+
+/// Parses scenario text as the file `file`, named maps resolved against `base`; a map file's read
+/// error is reported in place of "no map named".
+pub fn parse_text(text: &str, file: &str, base: Option<PathBuf>) -> Result<Scenario> {
+    let failure = RefCell::new(None);
+    let parsed = parse_scenario(text, file, &map_loader(base, &failure));
+    match (parsed, failure.into_inner()) {
+        (Ok(s), _) => Ok(s),
+        (Err(e), Some(read)) => Err(anyhow::Error::new(read).context(format!("{file}:{}:{}: map", e.line, e.column))),
+        (Err(e), None) => Err(e.into()),
     }
 }
 
@@ -57,7 +83,7 @@ pub fn load(name_or_path: &str) -> Result<Loaded> {
     let looks_like_path = name_or_path.ends_with(".toml") || name_or_path.contains('/') || path.exists();
     if !looks_like_path {
         if let Some((n, text)) = SCENARIOS.iter().find(|(n, _)| *n == name_or_path) {
-            let scenario = parse_scenario(text, &format!("<bundled>/{n}.toml"), &map_loader(None))?;
+            let scenario = parse_text(text, &format!("<bundled>/{n}.toml"), None)?;
             return Ok(Loaded { scenario, base: None });
         }
         let known: Vec<&str> = SCENARIOS.iter().map(|(n, _)| *n).collect();
@@ -66,8 +92,9 @@ pub fn load(name_or_path: &str) -> Result<Loaded> {
             known.join(", ")
         );
     }
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading scenario {}", path.display()))?;
+    let text = bounded::read_text(path, bounded::Kind::Config)
+        .with_context(|| format!("reading scenario {}", path.display()))?;
     let base = path.parent().map(Path::to_path_buf);
-    let scenario = parse_scenario(&text, &path.display().to_string(), &map_loader(base.clone()))?;
+    let scenario = parse_text(&text, &path.display().to_string(), base.clone())?;
     Ok(Loaded { scenario, base })
 }

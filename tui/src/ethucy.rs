@@ -78,7 +78,8 @@ fn frame_at(scene: &Scene, seconds: f64) -> i64 {
 pub fn import_main(args: &ImportArgs, store: &Store) -> Result<()> {
     let path = &args.file;
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {name}"))?;
+    let text =
+        crate::bounded::read_text(path, crate::bounded::Kind::Scene).with_context(|| format!("reading {name}"))?;
     let scene = parse(&text, &name)?;
     for b in &scene.report.bad_rows {
         eprintln!("warning: {name}:{}: skipped: {}", b.line, b.reason);
@@ -93,6 +94,24 @@ pub fn import_main(args: &ImportArgs, store: &Store) -> Result<()> {
         .find(|(n, _)| *n == args.map)
         .with_context(|| format!("no bundled map `{}`", args.map))?;
     let map = parse_map(map_text, &format!("<bundled>/maps/{}.toml", args.map))?;
+    sds_core::limits::check("--radius", args.radius, sds_core::limits::RADIUS).map_err(anyhow::Error::msg)?;
+    if let Some(s) = args.scale {
+        sds_core::limits::check(
+            "--scale",
+            s,
+            sds_core::limits::Range::positive_up_to(sds_core::limits::MAX_WORLD_SIZE),
+        )
+        .map_err(anyhow::Error::msg)?;
+    }
+    sds_core::limits::check(
+        "--from",
+        args.from,
+        sds_core::limits::Range::closed(0.0, sds_core::limits::MAX_TIME_LIMIT),
+    )
+    .map_err(anyhow::Error::msg)?;
+    if let Some(d) = args.duration {
+        sds_core::limits::check("--duration", d, sds_core::limits::TIME_LIMIT).map_err(anyhow::Error::msg)?;
+    }
     let margin = args.radius + 5.0;
     let (fit_scale, _) = ImportConfig::fit(&scene, &map, 40.0, margin);
     let scale = args.scale.unwrap_or(fit_scale);
@@ -220,7 +239,8 @@ fn load_scene(data: Option<&Path>, file: &str, scale: f64) -> Result<SceneData> 
     let text = match data {
         Some(dir) => {
             let p = dir.join(file);
-            std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?
+            crate::bounded::read_text(&p, crate::bounded::Kind::Scene)
+                .with_context(|| format!("reading {}", p.display()))?
         }
         None => SHIPPED.iter().find(|(n, _)| *n == file).map(|(_, t)| t.to_string()).unwrap_or_default(),
     };

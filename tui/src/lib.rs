@@ -2,9 +2,11 @@
 //!
 //! The binary (`main.rs`) only parses arguments and calls into these modules.
 
+pub mod agentlog;
 pub mod agents;
 pub mod app;
 pub mod bench;
+pub mod bounded;
 pub mod catalog;
 pub mod ethucy;
 pub mod eval_predictor;

@@ -88,6 +88,9 @@ enum Command {
         /// Replay no ghosts at all.
         #[arg(long)]
         no_ghosts: bool,
+        /// Write every WASM agent's log lines and faults, per episode and tick, to FILE (`-`: standard output).
+        #[arg(long, value_name = "FILE|-")]
+        log: Option<PathBuf>,
     },
     /// Train learning agents natively, in-process.
     Train {
@@ -201,6 +204,9 @@ fn play(store: &store::Store, scenario: &str, opts: play::PlayOptions, overrides
 
 type Overrides = std::collections::BTreeMap<String, PathBuf>;
 
+/// Most episodes one `sds run` plays (each row stays in memory for the summary).
+const MAX_RUN_EPISODES: u64 = 1_000_000;
+
 /// Loads a scenario with the `--agent` overrides applied.
 fn load(scenario: &str, overrides: &Overrides) -> Result<catalog::Loaded> {
     let mut loaded = catalog::load(scenario)?;
@@ -210,7 +216,10 @@ fn load(scenario: &str, overrides: &Overrides) -> Result<catalog::Loaded> {
 
 fn check_agent(file: &std::path::Path, ticks: u64) -> Result<bool> {
     let options = sds_host::CheckOptions { ticks, ..sds_host::CheckOptions::default() };
-    let report = sds_host::check_agent(file, &options).with_context(|| format!("checking {}", file.display()))?;
+    // The host's error names the file already; the compile cache serves checks as it serves runs.
+    let host = sds::agents::cached_host()?;
+    sds::agents::note_compile(&host, file);
+    let report = sds_host::check_agent_with(&host, file, &options)?;
     println!("agent      {}", report.agent);
     println!("sha256     {}", report.hash);
     println!(
@@ -251,7 +260,18 @@ fn load_ghosts(store: &store::Store, room: Option<&str>) -> Result<Vec<Arc<Recor
     Ok(loaded.recordings)
 }
 
-fn main() -> Result<()> {
+/// Prints an error as one line (`error: context: cause: ...`), never a backtrace.
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
     let cli = Cli::parse();
     let overrides = sds::agents::parse_overrides(&cli.agents)?;
     let store = store::Store::new(cli.data_dir.clone().unwrap_or_else(store::default_data_dir));
@@ -282,7 +302,7 @@ fn main() -> Result<()> {
         }
         Some(Command::Serve(args)) => sds::serve::main(args, &store, &overrides)?,
         Some(Command::Tournament(args)) => {
-            let agents = sds::agents::Agents::new(None, overrides.clone())?;
+            let agents = sds::agents::Agents::new(None, overrides.clone())?.with_thread_log();
             sds::tournament::main(args, &store, &|s: &sds_core::episode::Setup| agents.controller(s))?;
         }
         Some(Command::Agent { command: AgentCommand::Check { file, ticks } }) => {
@@ -296,8 +316,18 @@ fn main() -> Result<()> {
             }
         }
         Some(Command::Rooms { command: RoomsCommand::List }) => {
+            // Only playable runs count: every file is read and checked as a replay would.
             for room in store.rooms()? {
-                println!("{room:<24} {:>5} runs", store.recording_files(&room)?.len());
+                let loaded = store.load_room(&room)?;
+                let skipped = if loaded.skipped.is_empty() {
+                    String::new()
+                } else {
+                    format!("  ({} skipped)", loaded.skipped.len())
+                };
+                println!("{room:<24} {:>5} runs{skipped}", loaded.recordings.len());
+                for s in &loaded.skipped {
+                    eprintln!("warning: room {room}: skipping {}", s.reason);
+                }
             }
         }
         Some(Command::Rooms { command: RoomsCommand::Generate { room, players, scenario, agent, seed } }) => {
@@ -307,13 +337,36 @@ fn main() -> Result<()> {
             let saved = play::generate_room(&store, &room, &loaded, &agent, players, seed, &factory)?;
             println!("added {} runs to room {room} in {}", saved.len(), store.root().display());
         }
-        Some(Command::Run { scenario, episodes, seed, json, room, no_ghosts }) => {
+        Some(Command::Run { scenario, episodes, seed, json, room, no_ghosts, log }) => {
+            sds_core::limits::check_count("--episodes", episodes, 1, MAX_RUN_EPISODES).map_err(anyhow::Error::msg)?;
             let loaded = load(&scenario, &overrides)?;
             let room = if no_ghosts { None } else { room.or_else(|| loaded.scenario.ghosts.clone()) };
             let ghosts = load_ghosts(&store, room.as_deref())?;
-            let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+            let sink = sds::agentlog::LogSink::default();
+            let mut agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+            if log.is_some() {
+                agents = agents.with_log(Arc::clone(&sink));
+            }
             let factory = |s: &sds_core::episode::Setup| agents.controller(s);
-            let report = run::run_many(&loaded, &ghosts, room, seed, episodes, &factory)?;
+            let to_stdout = log.as_deref() == Some(std::path::Path::new("-"));
+            let mut text = String::new();
+            let mut after = |episode: u64| -> Result<()> {
+                for line in sds::agentlog::drain(&sink) {
+                    let line = format!("episode {episode} {}\n", line.text());
+                    if to_stdout {
+                        print!("{line}");
+                    } else {
+                        text.push_str(&line);
+                    }
+                }
+                Ok(())
+            };
+            // Names the scenario file in errors about its agents (an unknown kind, a missing asset).
+            let report = run::run_many_with(&loaded, &ghosts, room, seed, episodes, &factory, &mut after)
+                .with_context(|| format!("running {scenario}"))?;
+            if let Some(path) = log.filter(|_| !to_stdout) {
+                store::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+            }
             print!("{}", run::table(&report));
             if let Some(path) = json {
                 let text = serde_json::to_string_pretty(&report)? + "\n";

@@ -37,7 +37,7 @@ pub fn single_player(scenario: &Scenario, kind: &str) -> Scenario {
         // Players come one after another, so a fixed start would sit on the previous player's
         // ghost: each draws a free spot in the room of that start instead.
         let spawn = free_spawn(scenario, &a.spawn);
-        // Seeded players are pedestrians: a grid-moving start (the dqn agent's 10 px a tick) is
+        // Seeded players are pedestrians: a grid-moving start (the dqn agent's 10 px moves) is
         // that agent's formulation, not the crowd's, so a player of another kind walks.
         let kinematics = if a.kind == kind { a.kinematics } else { Kinematics::Unicycle };
         AgentSpec {
@@ -165,7 +165,10 @@ pub fn watch_session(
 /// Builds a replay session from a recording file or a room name.
 pub fn replay_session(store: &Store, target: &str) -> Result<App> {
     let path = Path::new(target);
-    let (recordings, label) = if path.is_file() {
+    // Anything that exists under that name is read as a file, so a FIFO or a device is refused
+    // as such instead of being taken for a room name.
+    let is_file = std::fs::symlink_metadata(path).is_ok() || target.ends_with(".json");
+    let (recordings, label) = if is_file {
         (vec![Arc::new(read_recording(path)?)], path.display().to_string())
     } else {
         let room = store.load_room(target)?;
@@ -181,7 +184,10 @@ pub fn replay_session(store: &Store, target: &str) -> Result<App> {
         (room.recordings, format!("room {target}"))
     };
     let scenario_name = recordings[0].scenario.clone();
-    let base = crate::catalog::load(&scenario_name).map(|l| l.scenario).unwrap_or_else(|_| {
+    // Only a bundled name is looked up: a recording's text must not make sds open other files.
+    let bundled = crate::catalog::SCENARIOS.iter().any(|(n, _)| *n == scenario_name);
+    let base = bundled.then(|| crate::catalog::load(&scenario_name)).and_then(Result::ok).map(|l| l.scenario);
+    let base = base.unwrap_or_else(|| {
         // A recording from an unknown scenario still replays, on the default map.
         crate::catalog::load("three_rooms").map(|l| l.scenario).expect("the bundled three_rooms scenario parses")
     });

@@ -76,7 +76,7 @@ pub fn fill_assets(loaded: &Loaded, episode: &mut Episode) -> Result<()> {
                 continue;
             }
             let path = loaded.base.as_deref().unwrap_or(Path::new(".")).join(rel);
-            let data = std::fs::read(&path).with_context(|| {
+            let data = crate::bounded::read(&path, crate::bounded::Kind::Asset).with_context(|| {
                 format!(
                     "scenario `{}`, agent `{}`: reading asset `{name}` from {}",
                     loaded.scenario.name,
@@ -85,6 +85,12 @@ pub fn fill_assets(loaded: &Loaded, episode: &mut Episode) -> Result<()> {
                 )
             })?;
             episode.setups[slot].config.assets.push(Asset { name: name.clone(), data });
+        }
+        // The analysis-only oracle predictor reads this episode's ghosts, which only the host knows.
+        let setup = &mut episode.setups[slot];
+        if setup.config.params.iter().any(|(k, v)| k == "predictor" && v == "oracle") {
+            let data = sds_core::oracle::encode(&episode.world.ghosts);
+            setup.config.assets.push(Asset { name: sds_core::oracle::ORACLE_ASSET.to_string(), data });
         }
     }
     Ok(())
@@ -108,10 +114,24 @@ pub fn run_many(
     episodes: u64,
     factory: &Factory<'_>,
 ) -> Result<RunReport> {
+    run_many_with(loaded, ghosts, ghost_room, seed, episodes, factory, &mut |_| Ok(()))
+}
+
+/// [`run_many`], calling `after(index)` when episode `index` is over (to write its agents' logs).
+pub fn run_many_with(
+    loaded: &Loaded,
+    ghosts: &[Arc<Recording>],
+    ghost_room: Option<String>,
+    seed: u64,
+    episodes: u64,
+    factory: &Factory<'_>,
+    after: &mut dyn FnMut(u64) -> Result<()>,
+) -> Result<RunReport> {
     let mut runs = Vec::new();
     for index in 0..episodes {
         let s = episode_seed(seed, index);
         let r = run_one(loaded, ghosts, s, factory)?;
+        after(index)?;
         runs.push(EpisodeRow { episode: index, seed: s, ticks: r.ticks, agents: r.metrics });
     }
     let all: Vec<Vec<AgentMetrics>> = runs.iter().map(|r| r.agents.clone()).collect();
@@ -151,6 +171,7 @@ pub fn table(report: &RunReport) -> String {
         "kind",
         "success",
         "collided",
+        "at fault",
         "timeout",
         "fault",
         "time to goal s",
@@ -158,6 +179,8 @@ pub fn table(report: &RunReport) -> String {
         "contacts",
         "min dist px",
         "in personal space s",
+        "min ttc s",
+        "jerk px/s3",
     ];
     let rows: Vec<Vec<String>> = report
         .summary
@@ -168,6 +191,7 @@ pub fn table(report: &RunReport) -> String {
                 s.kind.clone(),
                 pct(&s.success_rate),
                 pct(&s.any_collision_rate),
+                pct(&s.at_fault_rate),
                 pct(&s.timeout_rate),
                 pct(&s.fault_rate),
                 num(&s.time_to_goal, 1),
@@ -175,6 +199,8 @@ pub fn table(report: &RunReport) -> String {
                 num(&s.collisions, 2),
                 num(&s.min_distance, 1),
                 num(&s.personal_space_time, 1),
+                num(&s.min_ttc, 2),
+                num(&s.mean_jerk, 0),
             ]
         })
         .collect();

@@ -25,6 +25,14 @@ pub enum StoreError {
     /// A room name that would escape the rooms directory.
     #[error("room name `{0}` is not allowed: use letters, digits, '-', '_' and '.'")]
     BadRoomName(String),
+    /// A recording that a reader would refuse; it is never written.
+    #[error("refusing to save a recording that could not be read back: frame {frame}: {message}")]
+    Invalid {
+        /// The first bad frame (0 for the header's numbers).
+        frame: usize,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
@@ -133,8 +141,10 @@ impl Store {
         Ok(out)
     }
 
-    /// Appends a recording to a room atomically and returns its path.
+    /// Appends a recording to a room atomically and returns its path; a recording that a reader
+    /// would refuse is not written.
     pub fn save(&self, room: &str, rec: &Recording) -> Result<PathBuf, StoreError> {
+        rec.check().map_err(|(frame, message)| StoreError::Invalid { frame, message })?;
         let dir = self.room_dir(room)?;
         fs::create_dir_all(&dir).map_err(io(&dir))?;
         let next = self
@@ -151,23 +161,18 @@ impl Store {
     }
 }
 
-/// Reads and validates one recording file.
+/// Reads and validates one recording file (a regular file within the recording size limit).
 pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
-    let text = fs::read_to_string(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })?;
+    let text = crate::bounded::read_text(path, crate::bounded::Kind::Recording)?;
     Ok(Recording::from_json(&text, &path.display().to_string())?)
 }
 
 /// Why a recording file could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    /// The file could not be read (not a regular file, too large, not text, or IO).
+    #[error(transparent)]
+    File(#[from] crate::bounded::ReadError),
     /// The file is not a valid recording.
     #[error(transparent)]
     Format(#[from] RecordingError),
@@ -246,6 +251,35 @@ mod tests {
         assert_eq!(room.skipped.len(), 1);
         assert_eq!(room.skipped[0].path, bad);
         assert!(room.skipped[0].reason.contains(&bad.display().to_string()), "{}", room.skipped[0].reason);
+    }
+
+    #[test]
+    fn fifos_devices_directories_and_absurd_numbers_are_skipped_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path());
+        let recs = recordings();
+        store.save("lobby", &recs[0]).unwrap();
+        let room = store.room_dir("lobby").unwrap();
+        let fifo = room.join("000002-fifo.json");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success(), "mkfifo is needed");
+        std::os::unix::fs::symlink("/dev/zero", room.join("000003-zero.json")).unwrap();
+        fs::create_dir(room.join("000004-dir.json")).unwrap();
+        let mut huge = recs[1].clone();
+        huge.agent.radius = 1e308;
+        fs::write(room.join("000005-huge.json"), huge.to_json()).unwrap();
+        let mut wrap = recs[1].clone();
+        wrap.start_tick = u64::MAX;
+        fs::write(room.join("000006-wrap.json"), wrap.to_json()).unwrap();
+        let loaded = store.load_room("lobby").unwrap();
+        assert_eq!(loaded.recordings.len(), 1);
+        let names: Vec<String> =
+            loaded.skipped.iter().map(|s| s.path.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        assert_eq!(
+            names,
+            ["000002-fifo.json", "000003-zero.json", "000004-dir.json", "000005-huge.json", "000006-wrap.json"]
+        );
+        // The writer refuses what the reader would refuse.
+        assert!(matches!(store.save("lobby", &huge), Err(StoreError::Invalid { .. })));
     }
 
     #[test]

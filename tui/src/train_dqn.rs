@@ -159,6 +159,8 @@ struct Eval {
     contacts: u32,
     wall_contacts: u32,
     steps: u64,
+    /// Ticks the rollout took (a move is `ceil(step / 2)` ticks).
+    ticks: u64,
     final_distance: f64,
 }
 
@@ -177,6 +179,7 @@ fn eval(room: &str, r: Rollout) -> Eval {
         contacts: r.contacts,
         wall_contacts: r.wall_contacts,
         steps: r.steps,
+        ticks: r.ticks,
         final_distance: r.final_distance,
     }
 }
@@ -568,12 +571,13 @@ pub fn main(args: &DqnArgs, store: &Store, factory: &Factory<'_>) -> Result<()> 
     );
     for g in summary.greedy.iter().chain(&summary.eval_rooms) {
         println!(
-            "greedy in room {}: {} with {} contacts ({} wall) after {} moves ({:.0} px from the goal)",
+            "greedy in room {}: {} with {} contacts ({} wall) after {} moves, {:.1} s ({:.0} px from the goal)",
             g.room,
             if g.success { "reached the goal" } else { "did not reach the goal" },
             g.contacts,
             g.wall_contacts,
             g.steps,
+            g.ticks as f64 * sds_core::dynamics::DT,
             g.final_distance
         );
     }
@@ -663,7 +667,7 @@ mod tests {
         check_rejected(&["--loss=l1"], "--loss must be `mse` or `huber`");
     }
 
-    /// A recording of one frame per tick at `at(tick)`.
+    /// A recording of one frame per tick at `at(tick)` (poses written over a grid run's).
     fn walker(at: impl Fn(u64) -> (f64, f64)) -> Recording {
         let loaded = crate::catalog::load("paper_fig5").unwrap();
         let mut ep = sds_core::episode::Episode::new(&loaded.scenario, &[], 0).unwrap();

@@ -197,11 +197,8 @@ impl App {
                 Span::raw(format!(" {:3.0}%", progress * 100.0)),
             ]));
             lines.push(Line::from(format!(" {detail}")));
-            let speed = match body.last_action {
-                Some(sds_core::dynamics::Action::Unicycle { v_p, .. }) => v_p / DT,
-                Some(sds_core::dynamics::Action::Grid(_)) => 1.0 / DT,
-                None => 0.0,
-            };
+            // A grid move walks at its speed on its full ticks (2 px/tick for 10 px moves).
+            let speed = body.last_action.map_or(0.0, |a| a.as_unicycle(agent.kinematics).0 / DT);
             lines.push(Line::from(format!(" speed {speed:4.0} px/s  heading {:4.0}°", body.pose.theta)));
             let s = &agent.stats;
             lines.push(Line::from(format!(

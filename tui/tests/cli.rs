@@ -89,6 +89,70 @@ fn bad_inputs_get_clear_errors_and_no_panic() {
 }
 
 #[test]
+fn a_bad_component_gets_one_line_naming_the_file_from_check_run_and_tournament() {
+    let d = tempfile::tempdir().unwrap();
+    let core = d.path().join("core.wasm");
+    std::fs::write(&core, b"\0asm\x01\0\0\0").unwrap();
+    let tournament = d.path().join("t.toml");
+    let body = format!(
+        "name = \"t\"\nseed = 1\nepisodes = 1\n[[entrants]]\nkind = \"{}\"\n[[scenarios]]\nscenario = \"three_rooms\"\n",
+        core.display()
+    );
+    std::fs::write(&tournament, body).unwrap();
+    let path = core.display().to_string();
+    let spec = format!("seeker={path}");
+    let runs: [Vec<&str>; 3] = [
+        vec!["agent", "check", &path],
+        vec!["run", "mixed_rooms", "--agent", &spec],
+        vec!["tournament", tournament.to_str().unwrap(), "--quiet"],
+    ];
+    for args in runs {
+        let o = sds(d.path(), &args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(err.lines().count(), 1, "{args:?}: one line:\n{err}");
+        assert!(err.starts_with("error: "), "{args:?}: {err}");
+        assert!(err.contains(&format!("{path}: agent core: is a core webassembly module")), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn run_log_shows_every_line_and_fault_and_is_deterministic() {
+    let d = tempfile::tempdir().unwrap();
+    let wasm = d.path().join("hostile.wasm");
+    std::fs::write(&wasm, sds_bundled::hostile("hostile").unwrap()).unwrap();
+    let scenario = d.path().join("probe.toml");
+    let body = format!(
+        "name = \"probe\"\nmap = \"three_rooms\"\ntime_limit = 1.0\n\
+         [[agents]]\nname = \"probe\"\nkind = \"{}\"\ngoal = \"blue-gem\"\nspawn = {{ room = \"west\" }}\n\
+         params = {{ mode = \"panic\", tick = \"7\" }}\n\
+         [[agents]]\nname = \"walker\"\nkind = \"example\"\ngoal = \"blue-gem\"\nspawn = {{ room = \"west\" }}\n",
+        wasm.display()
+    );
+    std::fs::write(&scenario, body).unwrap();
+    let (a, b) = (d.path().join("a.log"), d.path().join("b.log"));
+    for f in [&a, &b] {
+        let args = ["run", scenario.to_str().unwrap(), "--episodes", "2", "--log", f.to_str().unwrap()];
+        let o = sds(d.path(), &args);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let log = std::fs::read_to_string(&a).unwrap();
+    assert_eq!(log, std::fs::read_to_string(&b).unwrap(), "same log every run");
+    for episode in 0..2 {
+        for want in [
+            format!("episode {episode} init probe info: hostile mode panic from tick 7"),
+            format!("episode {episode} init walker info: walker walks at 1.5 px/tick"),
+            format!("episode {episode} tick 7 probe fault: trap: agent hostile trapped during act at tick 7"),
+            format!("episode {episode} init probe stderr: "),
+        ] {
+            assert!(log.contains(&want), "{want:?} in:\n{log}");
+        }
+    }
+    let stdout = sds(d.path(), &["run", scenario.to_str().unwrap(), "--episodes", "2", "--log", "-"]);
+    assert!(String::from_utf8_lossy(&stdout.stdout).starts_with(&log), "`-` prints the same lines first");
+}
+
+#[test]
 fn generated_rooms_replay_as_ghosts() {
     let d = tempfile::tempdir().unwrap();
     let o = sds(d.path(), &["rooms", "generate", "--room", "lab", "--players", "3"]);

@@ -90,7 +90,7 @@ fn a_solo_game_over_ssh_is_saved_to_the_room() {
 
 #[test]
 fn a_vanished_client_keeps_its_run_only_past_the_threshold() {
-    for (threshold, kept) in [("0", true), ("100000", false)] {
+    for (threshold, kept) in [("0", true), ("86400", false)] {
         let dir = data_dir();
         let server = ServerProcess::start(exe(), dir.path(), &["--min-ghost-seconds", threshold]).unwrap();
         rt().block_on(async {

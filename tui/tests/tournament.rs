@@ -167,6 +167,17 @@ fn an_interrupted_run_resumes_to_the_same_results() {
     // Resuming a finished run runs nothing.
     let r = run(&prep, &store, &native, &RunOptions { resume: true, ..opts(&cut, 1) }).unwrap();
     assert_eq!((r.ran, r.skipped), (0, 16));
+    // A line the plan never schedules (a results file edited or concatenated by hand) is refused
+    // by line and id, not summed into the summary.
+    let text = fs::read_to_string(&path).unwrap();
+    let first = text.lines().next().unwrap();
+    let id = serde_json::from_str::<serde_json::Value>(first).unwrap()["id"].as_str().unwrap().to_owned();
+    let foreign = first.replacen(&format!("\"id\":\"{id}\""), "\"id\":\"elsewhere/seek/99\"", 1);
+    assert_ne!(foreign, first, "the id was replaced");
+    fs::write(&path, format!("{text}{foreign}\n")).unwrap();
+    let refused = run(&prep, &store, &native, &RunOptions { resume: true, ..opts(&cut, 1) }).unwrap_err().to_string();
+    assert!(refused.contains("line 17") && refused.contains("elsewhere/seek/99"), "{refused}");
+    assert_eq!(fs::read_to_string(cut.join("summary.json")).unwrap(), want, "the summary is untouched");
 }
 
 #[test]
@@ -225,6 +236,34 @@ fn a_hostile_wasm_agent_loses_its_episodes_and_nothing_else_changes() {
     }
     assert_eq!(others.into_iter().cloned().collect::<Vec<_>>(), la);
     assert!(la.iter().all(|l| l.entrants[0].fuel.is_some_and(|f| f > 0)), "wasm runs are metered");
+}
+
+#[test]
+fn entrants_probing_the_host_cost_the_others_nothing() {
+    // Guests that sleep, leak host resources, or log lines too large for a host call: each is
+    // neutralised or faults in its own rows, and every other row is the one of a run without it.
+    let agents = Agents::new(None, Default::default()).unwrap();
+    let wasm = |s: &Setup| agents.controller(s);
+    let clean = fixture(&["greedy"], false);
+    let a = clean.dir.path().join("out");
+    check_run_with(&clean, opts(&a, 2), &wasm);
+    let la = lines(&a);
+    for (mode, fault) in
+        [("sleep", None), ("resource-leak", Some(FaultKind::Memory)), ("log-flood", Some(FaultKind::Memory))]
+    {
+        let hostile = format!("kind = \"hostile.wasm\"\nparams = {{ mode = \"{mode}\" }}");
+        let field = fixture(&["greedy", &hostile], false);
+        fs::write(field.dir.path().join("hostile.wasm"), sds_bundled::hostile("hostile").unwrap()).unwrap();
+        let b = field.dir.path().join("out");
+        check_run_with(&field, opts(&b, 2), &wasm);
+        let lb = lines(&b);
+        let (own, others): (Vec<&EpisodeLine>, Vec<&EpisodeLine>) = lb.iter().partition(|l| l.id.contains("/hostile/"));
+        assert_eq!(own.len(), 6, "{mode}");
+        for l in &own {
+            assert_eq!(l.entrants[0].fault.as_ref().map(|f| f.kind), fault, "{mode}: {l:?}");
+        }
+        assert_eq!(others.into_iter().cloned().collect::<Vec<_>>(), la, "{mode}");
+    }
 }
 
 #[test]
@@ -312,4 +351,21 @@ fn statistics_match_known_values() {
     // Sign-flip test, exact: five positive differences reach |mean| only all-plus or all-minus.
     assert_eq!(stats::sign_flip_p(&[1.0, 2.0, 3.0, 4.0, 5.0], 1000, 1), 2.0 / 32.0);
     assert_eq!(stats::paired_bootstrap(&[-16.27, -0.27], 1000, 1).p, 0.5);
+}
+
+#[test]
+fn a_second_run_into_the_same_out_while_one_is_writing_is_refused() {
+    let f = fixture(&["seek", "wander"], true);
+    let out = f.dir.path().join("busy");
+    fs::create_dir_all(&out).unwrap();
+    // Another `sds tournament` holding the directory, as the runner itself holds it.
+    let held = fs::File::create(out.join(".lock")).unwrap();
+    held.lock().unwrap();
+    let prep = config::load(&f.file).unwrap();
+    let store = Store::new(f.dir.path().join("data"));
+    let refused = run(&prep, &store, &native, &RunOptions { resume: true, ..opts(&out, 1) }).unwrap_err().to_string();
+    assert!(refused.contains("another `sds tournament`"), "{refused}");
+    assert!(!out.join("results.jsonl").exists(), "wrote results while another run held the directory");
+    held.unlock().unwrap();
+    check_run(&f, opts(&out, 1));
 }

@@ -34,6 +34,12 @@ pub struct Limits {
     pub max_live_players: usize,
     /// Most recent recordings of the room replayed as ghosts in the live room.
     pub live_ghosts: usize,
+    /// A connection that has not authenticated within this time is closed.
+    pub login_grace: Duration,
+    /// Connections not yet authenticated, over all clients; more are closed at once.
+    pub max_unauthenticated: usize,
+    /// Connections not yet authenticated from one IP address; more are closed at once.
+    pub max_unauthenticated_per_address: usize,
 }
 
 impl Default for Limits {
@@ -48,6 +54,9 @@ impl Default for Limits {
             min_ghost_seconds: 5.0,
             max_live_players: 32,
             live_ghosts: 64,
+            login_grace: Duration::from_secs(30),
+            max_unauthenticated: 32,
+            max_unauthenticated_per_address: 4,
         }
     }
 }

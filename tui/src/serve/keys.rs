@@ -90,6 +90,23 @@ pub fn fingerprint(key: &PublicKey) -> String {
     key.fingerprint(HashAlg::Sha256).to_string()
 }
 
+/// The rest of an `authorized_keys` line after its options: everything up to the first blank
+/// outside double quotes (a backslash escapes a quote inside them, as in OpenSSH's `auth2-pubkeyfile.c`).
+fn skip_options(line: &str) -> Option<&str> {
+    let mut quoted = false;
+    let mut escaped = false;
+    for (i, c) in line.char_indices() {
+        match c {
+            _ if escaped => escaped = false,
+            '\\' if quoted => escaped = true,
+            '"' => quoted = !quoted,
+            ' ' | '\t' if !quoted => return Some(&line[i..]),
+            _ => {}
+        }
+    }
+    None
+}
+
 /// The public keys admitted by `--authorized-keys`, compared by key material (comments ignored).
 #[derive(Debug, Clone, Default)]
 pub struct AuthorizedKeys {
@@ -103,7 +120,8 @@ fn material(key: &PublicKey) -> Vec<u8> {
 impl AuthorizedKeys {
     /// Reads an OpenSSH `authorized_keys` file (options before a key are accepted and ignored).
     pub fn read(path: &Path) -> Result<Self, KeyError> {
-        let text = std::fs::read_to_string(path).map_err(|source| KeyError::Io { path: path.to_path_buf(), source })?;
+        let text = crate::bounded::read_text(path, crate::bounded::Kind::Key)
+            .map_err(|e| KeyError::Format { path: path.to_path_buf(), message: e.to_string() })?;
         Self::parse(&text, path)
     }
 
@@ -115,10 +133,15 @@ impl AuthorizedKeys {
             if line.is_empty() || line.starts_with('#') {
                 continue;
             }
-            let entry = line
-                .parse::<russh::keys::ssh_key::authorized_keys::Entry>()
+            // As sshd does: the line is a key, or options and then a key; options are skipped
+            // whole, including quoted strings with spaces (`command="a b"`).
+            let key = PublicKey::from_openssh(line).or_else(|e| match skip_options(line) {
+                Some(rest) => PublicKey::from_openssh(rest.trim_start()),
+                None => Err(e),
+            });
+            let key = key
                 .map_err(|e| KeyError::Format { path: path.to_path_buf(), message: format!("line {}: {e}", i + 1) })?;
-            keys.insert(material(entry.public_key()));
+            keys.insert(material(&key));
         }
         if keys.is_empty() {
             return Err(KeyError::Empty(path.to_path_buf()));
@@ -168,7 +191,9 @@ mod tests {
         let a = PrivateKey::random(&mut rand::rng(), Algorithm::Ed25519).unwrap();
         let b = PrivateKey::random(&mut rand::rng(), Algorithm::Ed25519).unwrap();
         let line = a.public_key().to_openssh().unwrap();
-        let text = format!("# players\n\nno-pty {line} alice@example\n");
+        let text = format!(
+            "# players\n\nno-pty {line} alice@example\ncommand=\"a b\",from=\"127.0.0.1\" {line}\ncommand=\"say \\\"hi there\\\"\" {line} x\n"
+        );
         let keys = AuthorizedKeys::parse(&text, Path::new("ak")).unwrap();
         assert_eq!(keys.len(), 1);
         assert!(keys.admits(a.public_key()));

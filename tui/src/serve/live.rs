@@ -69,6 +69,10 @@ pub enum ToRoom {
 }
 
 /// Messages from the room to one session.
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one message per run end, sent over a channel; boxing buys nothing measurable"
+)]
 pub enum FromRoom {
     /// The player is in the world.
     Joined,

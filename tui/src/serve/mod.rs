@@ -85,6 +85,15 @@ pub struct Args {
     /// Most recent recordings of the room replayed as ghosts in the live room.
     #[arg(long, default_value_t = 64)]
     pub live_ghosts: usize,
+    /// Seconds a connection may take to authenticate before it is closed.
+    #[arg(long, default_value_t = 30.0)]
+    pub login_grace_time: f64,
+    /// Connections still authenticating, over all clients; more are closed at once.
+    #[arg(long, default_value_t = 32)]
+    pub max_unauthenticated: usize,
+    /// Connections still authenticating from one IP address; more are closed at once.
+    #[arg(long, default_value_t = 4)]
+    pub max_unauthenticated_per_address: usize,
 }
 
 /// Subcommands of `sds serve`.
@@ -95,19 +104,44 @@ pub enum ServeCommand {
 }
 
 impl Args {
-    /// The limits these options set.
-    pub fn limits(&self) -> Limits {
-        Limits {
-            max_sessions: self.max_sessions,
-            max_per_address: self.max_per_address,
-            idle_timeout: Duration::from_secs_f64(self.idle_timeout.max(1.0)),
-            input_rate: self.input_rate,
-            fps: self.fps,
-            max_pending_output: self.max_pending_output,
-            min_ghost_seconds: self.min_ghost_seconds,
-            max_live_players: self.max_live_players,
-            live_ghosts: self.live_ghosts,
-        }
+    /// The limits these options set; a zero, non-finite or absurd value is refused with the
+    /// option's name and its range (docs/SERVE.md).
+    pub fn limits(&self) -> Result<Limits> {
+        use sds_core::limits::{Range, check, check_count};
+        let count = |name: &str, v: usize, lo: u64, hi: u64| -> Result<usize> {
+            check_count(&format!("--{name}"), v as u64, lo, hi).map(|v| v as usize).map_err(anyhow::Error::msg)
+        };
+        let real = |name: &str, v: f64, r: Range| -> Result<f64> {
+            check(&format!("--{name}"), v, r).map_err(anyhow::Error::msg)
+        };
+        let max_sessions = count("max-sessions", self.max_sessions, 1, 10_000)?;
+        Ok(Limits {
+            max_sessions,
+            max_per_address: count("max-per-address", self.max_per_address, 1, max_sessions as u64)?,
+            idle_timeout: Duration::from_secs_f64(real(
+                "idle-timeout",
+                self.idle_timeout,
+                Range::closed(1.0, 86_400.0),
+            )?),
+            input_rate: real("input-rate", self.input_rate, Range::closed(1.0, 10_000.0))?,
+            fps: real("fps", self.fps, Range::closed(1.0, 120.0))?,
+            max_pending_output: count("max-pending-output", self.max_pending_output, 1024, 1 << 30)?,
+            min_ghost_seconds: real("min-ghost-seconds", self.min_ghost_seconds, Range::closed(0.0, 86_400.0))?,
+            max_live_players: count("max-live-players", self.max_live_players, 1, 1_000)?,
+            live_ghosts: count("live-ghosts", self.live_ghosts, 0, 10_000)?,
+            login_grace: Duration::from_secs_f64(real(
+                "login-grace-time",
+                self.login_grace_time,
+                Range::closed(1.0, 600.0),
+            )?),
+            max_unauthenticated: count("max-unauthenticated", self.max_unauthenticated, 1, 10_000)?,
+            max_unauthenticated_per_address: count(
+                "max-unauthenticated-per-address",
+                self.max_unauthenticated_per_address,
+                1,
+                self.max_unauthenticated as u64,
+            )?,
+        })
     }
 }
 
@@ -128,6 +162,41 @@ pub struct Stats {
 struct Conns {
     total: usize,
     per_ip: BTreeMap<IpAddr, usize>,
+    /// Connections not yet authenticated, in all and per address.
+    pre_total: usize,
+    pre_per_ip: BTreeMap<IpAddr, usize>,
+}
+
+/// A connection's place among those not yet authenticated; dropping it gives the place back.
+pub struct PreAuthSlot {
+    shared: Arc<Shared>,
+    ip: Option<IpAddr>,
+    counted: bool,
+}
+
+impl PreAuthSlot {
+    /// A slot that counts nothing (for connections the limits do not see).
+    pub fn untracked(shared: Arc<Shared>) -> Self {
+        Self { shared, ip: None, counted: false }
+    }
+}
+
+impl Drop for PreAuthSlot {
+    fn drop(&mut self) {
+        if self.counted
+            && let Ok(mut c) = self.shared.conns.lock()
+        {
+            c.pre_total = c.pre_total.saturating_sub(1);
+            if let Some(ip) = self.ip
+                && let Some(n) = c.pre_per_ip.get_mut(&ip)
+            {
+                *n = n.saturating_sub(1);
+                if *n == 0 {
+                    c.pre_per_ip.remove(&ip);
+                }
+            }
+        }
+    }
 }
 
 /// What every connection and session shares.
@@ -178,6 +247,27 @@ impl Shared {
         c.total += 1;
         self.stats.sessions.fetch_add(1, Ordering::Relaxed);
         Ok(())
+    }
+
+    /// Takes a place among the unauthenticated connections, or says why not.
+    fn pre_auth(self: &Arc<Self>, ip: IpAddr) -> Result<PreAuthSlot, String> {
+        let mut c = self.conns.lock().map_err(|_| "internal error".to_string())?;
+        if c.pre_total >= self.limits.max_unauthenticated {
+            return Err(format!(
+                "too many connections logging in ({}); try again soon",
+                self.limits.max_unauthenticated
+            ));
+        }
+        let n = c.pre_per_ip.entry(ip).or_insert(0);
+        if *n >= self.limits.max_unauthenticated_per_address {
+            return Err(format!(
+                "too many connections logging in from {ip} (at most {})",
+                self.limits.max_unauthenticated_per_address
+            ));
+        }
+        *n += 1;
+        c.pre_total += 1;
+        Ok(PreAuthSlot { shared: Arc::clone(self), ip: Some(ip), counted: true })
     }
 
     /// Gives back a slot taken by [`Shared::admit`].
@@ -245,7 +335,7 @@ pub fn main(args: Args, store: &Store, overrides: &BTreeMap<String, PathBuf>) ->
             Access::Open
         }
     };
-    let limits = args.limits();
+    let limits = args.limits()?;
     let mut loaded = crate::catalog::load(&args.scenario)?;
     crate::agents::apply_overrides(&mut loaded.scenario, overrides);
     if !loaded.scenario.agents.iter().any(|a| a.human) {
@@ -335,7 +425,6 @@ pub fn main(args: Args, store: &Store, overrides: &BTreeMap<String, PathBuf>) ->
 
 async fn serve(shared: Arc<Shared>, host_key: russh::keys::PrivateKey, listen: &str) -> Result<()> {
     use russh::MethodKind;
-    use russh::server::Server as _;
     let methods: &[MethodKind] = match shared.access {
         Access::Open => &[MethodKind::None, MethodKind::PublicKey],
         Access::Keys(_) => &[MethodKind::PublicKey],
@@ -369,11 +458,11 @@ async fn serve(shared: Arc<Shared>, host_key: russh::keys::PrivateKey, listen: &
         addr.port(),
         addr.ip()
     );
-    let mut server = server::SdsServer { shared: Arc::clone(&shared) };
-    let running = server.run_on_socket(Arc::new(config), &listener);
-    let handle = running.handle();
+    let config = Arc::new(config);
+    let (shutdown, _) = tokio::sync::broadcast::channel::<String>(1);
+    let accept = accept_loop(&shared, &listener, &config, &shutdown);
     tokio::select! {
-        r = running => r.context("serving")?,
+        r = accept => r.context("serving")?,
         () = stop_signal() => eprintln!("stopping: saving runs and closing sessions"),
     }
     // Sessions first, so each can end its run by the rules and say goodbye; then disconnect.
@@ -385,9 +474,108 @@ async fn serve(shared: Arc<Shared>, host_key: russh::keys::PrivateKey, listen: &
     if left > 0 {
         eprintln!("warning: {left} sessions did not stop in time");
     }
-    handle.shutdown("the server is stopping".into());
+    shutdown.send("the server is stopping".into()).ok();
     tokio::time::sleep(Duration::from_millis(200)).await;
     Ok(())
+}
+
+/// Accepts connections: each takes a pre-authentication place (or is told why not and closed)
+/// and runs under [`watch_connection`].
+async fn accept_loop(
+    shared: &Arc<Shared>,
+    listener: &tokio::net::TcpListener,
+    config: &Arc<russh::server::Config>,
+    shutdown: &tokio::sync::broadcast::Sender<String>,
+) -> std::io::Result<()> {
+    use tokio::io::AsyncWriteExt as _;
+    loop {
+        let (mut socket, peer) = match listener.accept().await {
+            Ok(c) => c,
+            Err(e) => {
+                // Out of file descriptors and the like: wait a little instead of spinning.
+                eprintln!("accept: {e}");
+                tokio::time::sleep(Duration::from_millis(100)).await;
+                continue;
+            }
+        };
+        let slot = match shared.pre_auth(peer.ip()) {
+            Ok(slot) => slot,
+            Err(why) => {
+                eprintln!("refused {peer} before authentication: {why}");
+                // Lines before the SSH version string are allowed (RFC 4253 4.2); then close.
+                tokio::spawn(async move {
+                    let line = format!("sds: {why}\r\n");
+                    let _ = tokio::time::timeout(Duration::from_secs(2), socket.write_all(line.as_bytes())).await;
+                    let _ = socket.shutdown().await;
+                });
+                continue;
+            }
+        };
+        socket.set_nodelay(true).ok();
+        let watch = Arc::new(server::Watch::new(slot));
+        let conn = server::Conn::new(shared, Some(peer), Arc::clone(&watch));
+        let limits = shared.limits;
+        tokio::spawn(watch_connection(Arc::clone(config), socket, conn, watch, shutdown.subscribe(), limits, peer));
+    }
+}
+
+/// Runs one SSH connection and closes it when it has not authenticated within the login grace
+/// time, when its client sent no input for longer than the idle timeout (whatever it asked
+/// for), or when the server stops.
+async fn watch_connection(
+    config: Arc<russh::server::Config>,
+    socket: tokio::net::TcpStream,
+    conn: server::Conn,
+    watch: Arc<server::Watch>,
+    mut shutdown: tokio::sync::broadcast::Receiver<String>,
+    limits: Limits,
+    peer: SocketAddr,
+) {
+    use russh::Disconnect;
+    let grace = tokio::time::sleep(limits.login_grace);
+    tokio::pin!(grace);
+    let session = tokio::select! {
+        r = russh::server::run_stream(config, socket, conn) => match r {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("connection error from {peer}: {e}");
+                return;
+            }
+        },
+        () = &mut grace => {
+            eprintln!("closed {peer}: no SSH handshake within the login grace time");
+            return;
+        }
+        _ = shutdown.recv() => return,
+    };
+    let handle = session.handle();
+    tokio::pin!(session);
+    // The session thread closes an idle game itself, with a goodbye; this is the backstop for
+    // connections that never started one, so it waits a little longer.
+    let idle_limit = limits.idle_timeout + Duration::from_secs(5);
+    let mut tick = tokio::time::interval(Duration::from_secs(1));
+    let reason = loop {
+        tokio::select! {
+            r = &mut session => {
+                if let Err(e) = r {
+                    eprintln!("connection error from {peer}: {e}");
+                }
+                return;
+            }
+            reason = shutdown.recv() => break reason.unwrap_or_default(),
+            () = &mut grace, if !watch.authenticated() => {
+                eprintln!("closed {peer}: not authenticated within the login grace time");
+                break "not authenticated within the login grace time".to_string();
+            }
+            _ = tick.tick() => {
+                if watch.idle() > idle_limit {
+                    eprintln!("closed {peer}: idle for {} s", idle_limit.as_secs());
+                    break "idle for too long".to_string();
+                }
+            }
+        }
+    };
+    handle.disconnect(Disconnect::ByApplication, reason, String::new()).await.ok();
 }
 
 async fn stop_signal() {
@@ -427,8 +615,25 @@ mod tests {
     #[test]
     fn option_defaults_are_the_documented_limits() {
         let cli = Cli::parse_from(["serve"]);
-        assert_eq!(cli.args.limits(), super::Limits::default());
+        assert_eq!(cli.args.limits().unwrap(), super::Limits::default());
         assert_eq!(cli.args.listen, "127.0.0.1:2222");
+    }
+
+    #[test]
+    fn zero_and_absurd_limits_are_refused_by_name() {
+        for (flag, value, want) in [
+            ("--max-sessions", "0", "--max-sessions: must be between 1 and 10000, got 0"),
+            ("--idle-timeout", "0", "--idle-timeout: must be a finite number in [1, 86400], got 0"),
+            ("--fps", "0", "--fps: must be a finite number in [1, 120], got 0"),
+            ("--input-rate", "0", "--input-rate: must be a finite number in [1, 10000], got 0"),
+            ("--idle-timeout", "nan", "--idle-timeout: must be a finite number in [1, 86400], got NaN"),
+            ("--max-per-address", "100", "--max-per-address: must be between 1 and 64, got 100"),
+            ("--login-grace-time", "0", "--login-grace-time: must be a finite number in [1, 600], got 0"),
+            ("--max-unauthenticated", "0", "--max-unauthenticated: must be between 1 and 10000, got 0"),
+        ] {
+            let cli = Cli::parse_from(["serve", flag, value]);
+            assert_eq!(cli.args.limits().unwrap_err().to_string(), want);
+        }
     }
 
     #[test]

@@ -7,9 +7,10 @@
 //! stops reading fills only its own window.
 
 use std::net::IpAddr;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use russh::server::{Auth, ChannelOpenHandle, Msg, PublicKeyOffer, Session, VerifiedPublicKey};
 use russh::{Channel, ChannelId, ChannelWriteHalf, Pty};
@@ -28,6 +29,49 @@ pub fn display_name(user: &str) -> String {
     if name.is_empty() { "guest".into() } else { name }
 }
 
+/// What the connection's watchdog task (in `serve`) sees of a connection: whether it has
+/// authenticated, when its client last sent input, and its place among the unauthenticated.
+pub struct Watch {
+    start: Instant,
+    authenticated: AtomicBool,
+    last_input_ms: AtomicU64,
+    /// Released when the connection authenticates or ends, whichever comes first.
+    pre_auth: Mutex<Option<super::PreAuthSlot>>,
+}
+
+impl Watch {
+    /// A watch holding the connection's pre-authentication slot.
+    pub fn new(slot: super::PreAuthSlot) -> Self {
+        Self {
+            start: Instant::now(),
+            authenticated: AtomicBool::new(false),
+            last_input_ms: AtomicU64::new(0),
+            pre_auth: Mutex::new(Some(slot)),
+        }
+    }
+
+    /// True once the client has authenticated.
+    pub fn authenticated(&self) -> bool {
+        self.authenticated.load(Ordering::Relaxed)
+    }
+
+    fn touch(&self) {
+        self.last_input_ms.store(self.start.elapsed().as_millis() as u64, Ordering::Relaxed);
+    }
+
+    /// Time since the client last sent input (or connected).
+    pub fn idle(&self) -> Duration {
+        self.start.elapsed().saturating_sub(Duration::from_millis(self.last_input_ms.load(Ordering::Relaxed)))
+    }
+
+    fn authenticate(&self) {
+        self.authenticated.store(true, Ordering::Relaxed);
+        if let Ok(mut slot) = self.pre_auth.lock() {
+            slot.take();
+        }
+    }
+}
+
 /// The russh server: makes one [`Conn`] per TCP connection.
 pub struct SdsServer {
     /// State shared by every connection.
@@ -38,14 +82,30 @@ impl russh::server::Server for SdsServer {
     type Handler = Conn;
 
     fn new_client(&mut self, peer: Option<std::net::SocketAddr>) -> Conn {
+        // `serve` accepts connections itself and calls `Conn::new`; this path is not used.
+        let slot = super::PreAuthSlot::untracked(Arc::clone(&self.shared));
+        Conn::new(&self.shared, peer, Arc::new(Watch::new(slot)))
+    }
+
+    fn handle_session_error(&mut self, error: russh::Error) {
+        // Clients that vanish mid-handshake are routine; log and carry on.
+        eprintln!("connection error: {error}");
+    }
+}
+
+impl Conn {
+    /// A connection from `peer`, admitted or refused by the session limits, watched by `watch`.
+    pub fn new(shared: &Arc<Shared>, peer: Option<std::net::SocketAddr>, watch: Arc<Watch>) -> Conn {
         let ip = peer.map(|p| p.ip());
-        let refused = self.shared.admit(ip).err();
+        let refused = shared.admit(ip).err();
         if let Some(why) = &refused {
             eprintln!("refused {}: {why}", peer.map_or("?".into(), |p| p.to_string()));
         }
-        let id = self.shared.next_id.fetch_add(1, Ordering::Relaxed);
+        let id = shared.next_id.fetch_add(1, Ordering::Relaxed);
+        watch.touch();
         Conn {
-            shared: Arc::clone(&self.shared),
+            shared: Arc::clone(shared),
+            watch,
             id,
             ip,
             counted: refused.is_none(),
@@ -58,16 +118,12 @@ impl russh::server::Server for SdsServer {
             input: None,
         }
     }
-
-    fn handle_session_error(&mut self, error: russh::Error) {
-        // Clients that vanish mid-handshake are routine; log and carry on.
-        eprintln!("connection error: {error}");
-    }
 }
 
 /// One client connection.
 pub struct Conn {
     shared: Arc<Shared>,
+    watch: Arc<Watch>,
     id: u64,
     ip: Option<IpAddr>,
     /// Whether this connection holds a slot in the limits (released on drop).
@@ -98,6 +154,18 @@ impl Conn {
                 Access::Open => true,
                 Access::Keys(keys) => keys.admits(key),
             }
+    }
+
+    /// Refuses a request on `channel`: a failure reply, `text` on stderr, exit status 1, close.
+    fn refuse(&mut self, channel: ChannelId, text: &str, session: &mut Session) -> Result<(), russh::Error> {
+        session.channel_failure(channel)?;
+        if Some(channel) == self.channel && self.input.is_none() {
+            session.extended_data(channel, 1, text.as_bytes().to_vec())?;
+            session.exit_status_request(channel, 1)?;
+            session.eof(channel)?;
+            return session.close(channel);
+        }
+        Ok(())
     }
 
     /// Starts the session thread, or explains why not and closes the channel.
@@ -173,6 +241,11 @@ impl russh::server::Handler for Conn {
 
     async fn authentication_banner(&mut self) -> Result<Option<String>, Self::Error> {
         Ok(self.refused.as_ref().map(|why| format!("sds: {why}\r\n")))
+    }
+
+    async fn auth_succeeded(&mut self, _session: &mut Session) -> Result<(), Self::Error> {
+        self.watch.authenticate();
+        Ok(())
     }
 
     async fn auth_none(&mut self, user: &str) -> Result<Auth, Self::Error> {
@@ -262,6 +335,44 @@ impl russh::server::Handler for Conn {
         self.start(channel, (!command.is_empty()).then_some(command), session)
     }
 
+    async fn subsystem_request(
+        &mut self,
+        channel: ChannelId,
+        name: &str,
+        session: &mut Session,
+    ) -> Result<(), Self::Error> {
+        // sftp and scp ask for a subsystem; refuse it and say so, then close, so the client exits.
+        let text = format!(
+            "sds: the `{}` subsystem is not offered: this server only plays the game (ssh -t -p PORT HOST)\r\n",
+            name.escape_default()
+        );
+        self.refuse(channel, &text, session)
+    }
+
+    async fn x11_request(
+        &mut self,
+        channel: ChannelId,
+        _single_connection: bool,
+        _x11_auth_protocol: &str,
+        _x11_auth_cookie: &str,
+        _x11_screen_number: u32,
+        session: &mut Session,
+    ) -> Result<(), Self::Error> {
+        // A failure reply: OpenSSH prints "X11 forwarding request failed" and the game goes on.
+        session.channel_failure(channel)
+    }
+
+    async fn env_request(
+        &mut self,
+        channel: ChannelId,
+        _variable_name: &str,
+        _variable_value: &str,
+        session: &mut Session,
+    ) -> Result<(), Self::Error> {
+        // Environment variables are never taken over; russh only replies if one was asked for.
+        session.channel_failure(channel)
+    }
+
     async fn window_change_request(
         &mut self,
         channel: ChannelId,
@@ -282,6 +393,7 @@ impl russh::server::Handler for Conn {
     }
 
     async fn data(&mut self, channel: ChannelId, data: &[u8], _session: &mut Session) -> Result<(), Self::Error> {
+        self.watch.touch();
         if Some(channel) != self.channel {
             return Ok(());
         }

@@ -192,6 +192,19 @@ struct RawEntrant {
     memory_mib: Option<u32>,
 }
 
+/// Checks budgets with the scenario's ranges: fuel at least 1, memory 1 to 4096 MiB.
+fn check_budgets(b: &Budgets) -> Result<(), String> {
+    for (name, v) in [("init_fuel", b.init_fuel), ("act_fuel", b.act_fuel)] {
+        if v == Some(0) {
+            return Err(format!("{name}: must be at least 1, got 0"));
+        }
+    }
+    if let Some(m) = b.memory_mib {
+        sds_core::limits::check_count("memory_mib", u64::from(m), 1, u64::from(sds_core::limits::MAX_MEMORY_MIB))?;
+    }
+    Ok(())
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
@@ -213,7 +226,7 @@ struct RawTournament {
     episodes: Spanned<u64>,
     bootstrap: Option<Spanned<u32>>,
     #[serde(default = "default_plot_episodes")]
-    plot_episodes: Vec<u64>,
+    plot_episodes: Spanned<Vec<u64>>,
     #[serde(default = "default_replays")]
     replays: Replays,
     #[serde(default)]
@@ -222,8 +235,8 @@ struct RawTournament {
     scenarios: Spanned<Vec<Spanned<RawScenario>>>,
 }
 
-fn default_plot_episodes() -> Vec<u64> {
-    vec![0]
+fn default_plot_episodes() -> Spanned<Vec<u64>> {
+    Spanned::new(0..0, vec![0])
 }
 
 fn default_replays() -> Replays {
@@ -234,6 +247,12 @@ fn default_replays() -> Replays {
 pub const DEFAULT_BOOTSTRAP: u32 = 2000;
 /// Upper bound on episodes per scenario, against typing an extra zero.
 const MAX_EPISODES: u64 = 10_000_000;
+/// Upper bound on bootstrap resamples: each interval keeps one mean per resample in memory.
+pub const MAX_BOOTSTRAP: u32 = 100_000;
+/// Most episodes that get a trajectory plot.
+pub const MAX_PLOT_EPISODES: usize = 100;
+/// Most entrants and most scenarios in one tournament.
+pub const MAX_ENTRIES: usize = 1_000;
 
 /// Makes a label safe for file names: letters, digits, `-`, `_`, `.`; anything else becomes `_`.
 pub fn slug(label: &str) -> String {
@@ -256,10 +275,20 @@ pub fn parse(src: &str, file: &str, dir: &Path) -> Result<Prepared, TournamentEr
         return Err(err(Some(raw.episodes.span()), format!("episodes: must be between 1 and {MAX_EPISODES}")));
     }
     let bootstrap = raw.bootstrap.as_ref().map_or(DEFAULT_BOOTSTRAP, |b| *b.get_ref());
-    if bootstrap < 100 {
+    if !(100..=MAX_BOOTSTRAP).contains(&bootstrap) {
         let span = raw.bootstrap.as_ref().map(Spanned::span);
-        return Err(err(span, format!("bootstrap: at least 100 resamples, got {bootstrap}")));
+        return Err(err(span, format!("bootstrap: between 100 and {MAX_BOOTSTRAP} resamples, got {bootstrap}")));
     }
+    if raw.plot_episodes.get_ref().len() > MAX_PLOT_EPISODES {
+        return Err(err(
+            Some(raw.plot_episodes.span()),
+            format!("plot_episodes: at most {MAX_PLOT_EPISODES} episodes, got {}", raw.plot_episodes.get_ref().len()),
+        ));
+    }
+    if raw.entrants.get_ref().len() > MAX_ENTRIES || raw.scenarios.get_ref().len() > MAX_ENTRIES {
+        return Err(err(None, format!("at most {MAX_ENTRIES} entrants and {MAX_ENTRIES} scenarios")));
+    }
+    check_budgets(&raw.budgets).map_err(|m| err(None, format!("budgets.{m}")))?;
     if raw.entrants.get_ref().is_empty() {
         return Err(err(Some(raw.entrants.span()), "entrants: at least one entrant".into()));
     }
@@ -308,6 +337,7 @@ pub fn parse(src: &str, file: &str, dir: &Path) -> Result<Prepared, TournamentEr
             .collect();
         let assets = e.assets.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
         let own = Budgets { init_fuel: e.init_fuel, act_fuel: e.act_fuel, memory_mib: e.memory_mib };
+        check_budgets(&own).map_err(|m| err(Some(e.kind.span()), format!("entrants[{i}].{m}")))?;
         entrants.push(Entrant { label, kind, params, assets, budgets: own.or(raw.budgets) });
         kind_pos.push(pos_of(src, Some(e.kind.span())));
     }
@@ -394,12 +424,20 @@ pub fn parse(src: &str, file: &str, dir: &Path) -> Result<Prepared, TournamentEr
         scenarios.push(ScenarioEntry { label, scenario: name.to_string(), room, slots, mode, episodes: n });
         loaded.push(l);
     }
+    // An episode index no scenario reaches would be silently ignored, so it is refused.
+    let most = scenarios.iter().map(|s| s.episodes).max().unwrap_or(0);
+    if let Some(&bad) = raw.plot_episodes.get_ref().iter().find(|&&k| k >= most) {
+        return Err(err(
+            Some(raw.plot_episodes.span()),
+            format!("plot_episodes: episode {bad} does not exist (episodes are 0 to {})", most.saturating_sub(1)),
+        ));
+    }
     let plan = Tournament {
         name: raw.name,
         description: raw.description,
         seed: raw.seed,
         bootstrap,
-        plot_episodes: raw.plot_episodes,
+        plot_episodes: raw.plot_episodes.into_inner(),
         replays: raw.replays,
         entrants,
         scenarios,
@@ -410,7 +448,8 @@ pub fn parse(src: &str, file: &str, dir: &Path) -> Result<Prepared, TournamentEr
 /// Reads and parses a tournament file.
 pub fn load(path: &Path) -> anyhow::Result<Prepared> {
     use anyhow::Context as _;
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading tournament {}", path.display()))?;
+    let text = crate::bounded::read_text(path, crate::bounded::Kind::Config)
+        .with_context(|| format!("reading tournament {}", path.display()))?;
     let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     // Absolute, because assets resolve against it after the scenario's own directory is joined.
     let dir: PathBuf = std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf());

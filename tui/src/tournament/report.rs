@@ -15,7 +15,7 @@ use sds_core::stats::proportion_ci;
 use serde::Serialize;
 
 use super::config::Tournament;
-use super::results::{EntrantResult, EpisodeLine};
+use super::results::{EntrantResult, EpisodeLine, SocialMetrics};
 use super::schedule::schedule;
 use super::stats::{Interval, McNemar, PairedDiff, bootstrap_mean, mcnemar, paired_bootstrap};
 
@@ -72,6 +72,20 @@ pub struct Row {
     pub personal_space_time: Interval,
     /// Contact onsets with agents and ghosts per run.
     pub contacts: Interval,
+    /// Share of runs in which the entrant itself closed in on someone (the at-fault contact rate).
+    pub at_fault_rate: Interval,
+    /// At-fault contact onsets per run.
+    pub at_fault_contacts: Interval,
+    /// Contact onsets where the other closed in, per run.
+    pub other_contacts: Interval,
+    /// Smallest time to collision, seconds (runs ever on a collision course).
+    pub min_ttc: Interval,
+    /// Share of running time with nobody inside personal space.
+    pub personal_space_compliance: Interval,
+    /// Needless turning, degrees per 100 px.
+    pub path_irregularity: Interval,
+    /// Mean jerk, px/s³.
+    pub mean_jerk: Interval,
     /// WASM fuel per run (metered runs only).
     pub fuel: Interval,
 }
@@ -91,6 +105,8 @@ pub struct Comparison {
     pub time_to_goal: PairedDiff,
     /// McNemar's test on "touched someone" (a live agent or a ghost).
     pub contact: McNemar,
+    /// McNemar's test on "closed in on someone" (an at-fault contact).
+    pub at_fault: McNemar,
     /// Closest approach, A minus B, px, on pairs where both met someone.
     pub min_distance: PairedDiff,
     /// Time inside personal space, A minus B, seconds.
@@ -140,6 +156,12 @@ fn rate(runs: &[&EntrantResult], f: impl Fn(&EntrantResult) -> bool, b: u32, see
     bootstrap_mean(&xs, b, seed)
 }
 
+/// A rate over the runs that carry social metrics (lines written before them have none).
+fn social_rate(runs: &[&EntrantResult], f: impl Fn(&SocialMetrics) -> bool, b: u32, seed: u64) -> Interval {
+    let xs: Vec<f64> = runs.iter().filter_map(|r| r.social.as_ref()).map(|m| if f(m) { 1.0 } else { 0.0 }).collect();
+    bootstrap_mean(&xs, b, seed)
+}
+
 fn row(plan: &Tournament, scenario: &str, entrant: usize, runs: &[&EntrantResult]) -> Row {
     let e = &plan.entrants[entrant];
     let b = plan.bootstrap;
@@ -168,6 +190,15 @@ fn row(plan: &Tournament, scenario: &str, entrant: usize, runs: &[&EntrantResult
         min_distance: mean("min_distance", &|r| r.min_distance),
         personal_space_time: mean("personal_space_time", &|r| Some(r.personal_space_time)),
         contacts: mean("contacts", &|r| Some(f64::from(r.collisions.agent + r.collisions.ghost))),
+        at_fault_rate: social_rate(runs, |m| m.at_fault > 0, b, seed("at_fault")),
+        at_fault_contacts: mean("at_fault_contacts", &|r| r.social.map(|m| f64::from(m.at_fault))),
+        other_contacts: mean("other_contacts", &|r| r.social.map(|m| f64::from(m.other_closed_in + m.standing))),
+        min_ttc: mean("min_ttc", &|r| r.social.and_then(|m| m.min_ttc)),
+        personal_space_compliance: mean("personal_space_compliance", &|r| {
+            r.social.map(|m| m.personal_space_compliance)
+        }),
+        path_irregularity: mean("path_irregularity", &|r| r.social.map(|m| m.path_irregularity)),
+        mean_jerk: mean("mean_jerk", &|r| r.social.and_then(|m| m.mean_jerk)),
         fuel: mean("fuel", &|r| r.fuel.map(|f| f as f64)),
     }
 }
@@ -207,6 +238,8 @@ fn compare(plan: &Tournament, scenario: &str, a: usize, b: usize, runs: &Runs<'_
     let diffs: Vec<f64> = paired.iter().filter_map(|(x, y)| Some(x.time_to_goal? - y.time_to_goal?)).collect();
     let touched = |r: &EntrantResult| r.collisions.agent + r.collisions.ghost > 0;
     let contact: Vec<(bool, bool)> = paired.iter().map(|(x, y)| (touched(x), touched(y))).collect();
+    let at_fault: Vec<(bool, bool)> =
+        paired.iter().filter_map(|(x, y)| Some((x.social?.at_fault > 0, y.social?.at_fault > 0))).collect();
     let closest: Vec<f64> = paired.iter().filter_map(|(x, y)| Some(x.min_distance? - y.min_distance?)).collect();
     let space: Vec<f64> = paired.iter().map(|(x, y)| x.personal_space_time - y.personal_space_time).collect();
     let seed = |metric: &str| {
@@ -224,6 +257,7 @@ fn compare(plan: &Tournament, scenario: &str, a: usize, b: usize, runs: &Runs<'_
             derive_seed(plan.seed, &[hash_str("paired"), hash_str(scenario), hash_str(la), hash_str(lb)]),
         ),
         contact: mcnemar(&contact),
+        at_fault: mcnemar(&at_fault),
         min_distance: paired_bootstrap(&closest, plan.bootstrap, seed("min_distance")),
         personal_space: paired_bootstrap(&space, plan.bootstrap, seed("personal_space")),
     }
@@ -329,12 +363,14 @@ pub fn table(s: &Summary) -> String {
         "n",
         "success",
         "collided",
+        "at fault",
         "timeout",
         "fault",
         "time to goal s",
         "path px",
         "closest px",
         "personal space s",
+        "min ttc s",
     ];
     let rows: Vec<Vec<String>> = s
         .leaderboard
@@ -347,12 +383,14 @@ pub fn table(s: &Summary) -> String {
                 r.episodes.to_string(),
                 pct(&r.success_rate),
                 pct(&r.collision_rate),
+                pct(&r.at_fault_rate),
                 pct(&r.timeout_rate),
                 pct(&r.fault_rate),
                 num(&r.time_to_goal, 1),
                 num(&r.path_length, 0),
                 num(&r.min_distance, 1),
                 num(&r.personal_space_time, 1),
+                num(&r.min_ttc, 2),
             ]
         })
         .collect();
@@ -395,6 +433,8 @@ pub fn table(s: &Summary) -> String {
             "a vs b",
             "touched only a / only b",
             "mcnemar p",
+            "at fault only a / only b",
+            "mcnemar p",
             "closest a-b px",
             "p",
             "personal space a-b s",
@@ -409,6 +449,8 @@ pub fn table(s: &Summary) -> String {
                     format!("{} vs {}", c.a, c.b),
                     format!("{} / {}", c.contact.a_only, c.contact.b_only),
                     p_value(c.contact.p_exact),
+                    format!("{} / {}", c.at_fault.a_only, c.at_fault.b_only),
+                    p_value(c.at_fault.p_exact),
                     paired_cell(&c.min_distance, 1),
                     p_value(c.min_distance.p),
                     paired_cell(&c.personal_space, 2),
@@ -457,7 +499,7 @@ type Getter = fn(&Row) -> &Interval;
 
 /// `summary.csv`: one leaderboard row per line; each metric as `m`, `m_lo`, `m_hi`, `m_n`.
 pub fn csv(s: &Summary) -> String {
-    let metrics: [(&str, Getter); 11] = [
+    let metrics: [(&str, Getter); 18] = [
         ("success_rate", |r| &r.success_rate),
         ("collision_rate", |r| &r.collision_rate),
         ("collision_end_rate", |r| &r.collision_end_rate),
@@ -469,6 +511,13 @@ pub fn csv(s: &Summary) -> String {
         ("personal_space_time", |r| &r.personal_space_time),
         ("contacts", |r| &r.contacts),
         ("fuel", |r| &r.fuel),
+        ("at_fault_rate", |r| &r.at_fault_rate),
+        ("at_fault_contacts", |r| &r.at_fault_contacts),
+        ("other_contacts", |r| &r.other_contacts),
+        ("min_ttc", |r| &r.min_ttc),
+        ("personal_space_compliance", |r| &r.personal_space_compliance),
+        ("path_irregularity", |r| &r.path_irregularity),
+        ("mean_jerk", |r| &r.mean_jerk),
     ];
     let mut out = String::from("scenario,rank,entrant,kind,episodes");
     for (m, _) in &metrics {
@@ -497,13 +546,13 @@ pub fn csv(s: &Summary) -> String {
 /// `comparisons.csv`: one pairwise comparison per line.
 pub fn comparisons_csv(s: &Summary) -> String {
     let mut out = String::from(
-        "scenario,a,b,pairs,a_only,b_only,mcnemar_p_exact,mcnemar_p_mid,time_to_goal_diff,time_to_goal_diff_lo,time_to_goal_diff_hi,time_to_goal_pairs,time_to_goal_p,contact_a_only,contact_b_only,contact_p_exact,min_distance_diff,min_distance_diff_lo,min_distance_diff_hi,min_distance_pairs,min_distance_p,personal_space_diff,personal_space_diff_lo,personal_space_diff_hi,personal_space_p\n",
+        "scenario,a,b,pairs,a_only,b_only,mcnemar_p_exact,mcnemar_p_mid,time_to_goal_diff,time_to_goal_diff_lo,time_to_goal_diff_hi,time_to_goal_pairs,time_to_goal_p,contact_a_only,contact_b_only,contact_p_exact,min_distance_diff,min_distance_diff_lo,min_distance_diff_hi,min_distance_pairs,min_distance_p,personal_space_diff,personal_space_diff_lo,personal_space_diff_hi,personal_space_p,at_fault_a_only,at_fault_b_only,at_fault_p_exact\n",
     );
     for c in &s.comparisons {
         let (m, t) = (&c.success, &c.time_to_goal);
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv_field(&c.scenario),
             csv_field(&c.a),
             csv_field(&c.b),
@@ -528,7 +577,10 @@ pub fn comparisons_csv(s: &Summary) -> String {
             cell(c.personal_space.mean),
             cell(c.personal_space.lo),
             cell(c.personal_space.hi),
-            cell(c.personal_space.p)
+            cell(c.personal_space.p),
+            c.at_fault.a_only,
+            c.at_fault.b_only,
+            cell(c.at_fault.p_exact)
         );
     }
     out

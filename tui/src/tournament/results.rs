@@ -1,7 +1,7 @@
 //! `results.jsonl`: one line per finished episode, appended and flushed as it ends, and read back
 //! for `--resume` and `merge`; plus the `tournament.json` manifest and per-episode replays.
 
-use std::fs::{self, File, OpenOptions};
+use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -23,6 +23,9 @@ pub const VERSION: u32 = 1;
 /// Errors reading or writing tournament output.
 #[derive(Debug, thiserror::Error)]
 pub enum ResultsError {
+    /// A file that is not a regular file, too large, or not text.
+    #[error(transparent)]
+    File(#[from] crate::bounded::ReadError),
     /// A file-system operation failed.
     #[error("{path}: {source}")]
     Io {
@@ -67,6 +70,26 @@ pub struct Contacts {
     pub ghost: u32,
 }
 
+/// Francis et al.'s social-navigation metrics of one run; absent from lines written before them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SocialMetrics {
+    /// Contact onsets where the entrant closed in (at fault).
+    pub at_fault: u32,
+    /// Contact onsets where the other closed in.
+    pub other_closed_in: u32,
+    /// Contact onsets while the entrant stood still.
+    pub standing: u32,
+    /// Smallest time to collision, seconds.
+    pub min_ttc: Option<f64>,
+    /// Share of running time with nobody inside personal space.
+    pub personal_space_compliance: f64,
+    /// Degrees of needless turning per 100 px.
+    pub path_irregularity: f64,
+    /// Mean jerk, px/s³.
+    pub mean_jerk: Option<f64>,
+}
+
 /// A fault as recorded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -105,6 +128,9 @@ pub struct EntrantResult {
     pub min_distance: Option<f64>,
     /// Seconds with someone inside personal space.
     pub personal_space_time: f64,
+    /// Contact blame and the other social metrics.
+    #[serde(default)]
+    pub social: Option<SocialMetrics>,
     /// WASM fuel used over the run; `None` when unmetered (native controllers).
     pub fuel: Option<u64>,
     /// The fault, if any.
@@ -128,6 +154,15 @@ impl EntrantResult {
             collisions: Contacts { wall: m.collisions.wall, agent: m.collisions.agent, ghost: m.collisions.ghost },
             min_distance: m.min_distance,
             personal_space_time: m.personal_space_time,
+            social: Some(SocialMetrics {
+                at_fault: m.contact_blame.agent,
+                other_closed_in: m.contact_blame.other,
+                standing: m.contact_blame.standing,
+                min_ttc: m.min_ttc,
+                personal_space_compliance: m.personal_space_compliance,
+                path_irregularity: m.path_irregularity,
+                mean_jerk: m.mean_jerk,
+            }),
             fuel,
             fault: m.fault.as_ref().map(|f| Fault { kind: f.kind, tick: f.tick, message: f.message.clone() }),
             replay,
@@ -200,7 +235,7 @@ impl Manifest {
         if !path.exists() {
             return Ok(None);
         }
-        let text = fs::read_to_string(&path).map_err(io(&path))?;
+        let text = crate::bounded::read_text(&path, crate::bounded::Kind::Output)?;
         let bad = |message: String| ResultsError::BadManifest { path: path.clone(), message };
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
         if v.get("format").and_then(|f| f.as_str()) != Some(MANIFEST_FORMAT) {
@@ -237,7 +272,7 @@ pub fn read(path: &Path) -> Result<ReadResults, ResultsError> {
     if !path.exists() {
         return Ok(ReadResults::default());
     }
-    let text = fs::read_to_string(path).map_err(io(path))?;
+    let text = crate::bounded::read_text(path, crate::bounded::Kind::Output)?;
     let mut out = ReadResults::default();
     let mut offset = 0usize;
     for (k, chunk) in text.split_inclusive('\n').enumerate() {
@@ -297,6 +332,7 @@ impl Appender {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
 
     fn line(id: &str) -> EpisodeLine {
         EpisodeLine {
@@ -322,6 +358,7 @@ mod tests {
                 collisions: Contacts::default(),
                 min_distance: None,
                 personal_space_time: 0.0,
+                social: None,
                 fuel: Some(3),
                 fault: None,
                 replay: None,

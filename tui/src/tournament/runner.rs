@@ -174,15 +174,20 @@ fn run_unit(
         }
     };
     fill_assets(&loaded, &mut episode)?;
+    // Agents built with `Agents::with_thread_log` log into this thread's sink; start it empty.
+    let log = crate::agentlog::thread_sink();
+    crate::agentlog::drain(&log);
     let mut controllers = episode
         .setups
         .iter()
         .map(|s| factory(s).with_context(|| format!("episode `{}`: agent `{}`", unit.id, s.config.name)))
         .collect::<Result<Vec<_>>>()?;
+    let slots = entrant_slots(prep, unit);
+    let entrant_names: Vec<String> = slots.iter().map(|&(_, k)| episode.setups[k].config.name.clone()).collect();
     let result = run_episode(episode, &mut controllers);
     line.ticks = result.ticks;
-    let slots = entrant_slots(prep, unit);
     let name = unit_slug(plan, unit);
+    write_episode_log(out, &name, &crate::agentlog::drain(&log), &entrant_names)?;
     let room_rel = format!("replays/rooms/{name}");
     let keep = |k: usize| match plan.replays {
         Replays::All => true,
@@ -230,6 +235,22 @@ fn run_unit(
         }
     }
     Ok(line)
+}
+
+/// Writes `logs/<episode>.log` when an entrant faulted or logged at warn or above.
+fn write_episode_log(
+    out: &Path,
+    name: &str,
+    lines: &[crate::agentlog::AgentLogLine],
+    entrants: &[String],
+) -> Result<()> {
+    if !lines.iter().any(|l| l.kind.is_notable() && entrants.contains(&l.agent)) {
+        return Ok(());
+    }
+    let path = out.join("logs").join(format!("{name}.log"));
+    fs::create_dir_all(out.join("logs")).with_context(|| format!("creating {}/logs", out.display()))?;
+    write_atomic(&path, crate::agentlog::episode_file(lines).as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// The progress line: episodes done, rate and time left, redrawn in place with `\r`.
@@ -281,7 +302,25 @@ pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &Run
         ghosts: ghost_info,
         shard: Some(opts.shard),
     };
+    // Checked before anything is written, so a tournament that fails its checks leaves no
+    // `tournament.json` behind to refuse the corrected rerun into the same `--out`.
+    let units: Vec<Unit> =
+        schedule(&prep.plan).into_iter().enumerate().filter(|(k, _)| opts.shard.owns(*k)).map(|(_, u)| u).collect();
+    preflight(prep, &units, &ghosts, factory)?;
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // Two runs appending to one results.jsonl would each run the other's episodes again; the
+    // lock is the operating system's, so a run killed with -9 leaves nothing to clean up.
+    let lock_path = out.join(".lock");
+    let lock = fs::File::create(&lock_path).with_context(|| format!("creating {}", lock_path.display()))?;
+    match lock.try_lock() {
+        Ok(()) => {}
+        Err(fs::TryLockError::WouldBlock) => {
+            bail!("{} is being written by another `sds tournament`; wait for it or choose another --out", out.display())
+        }
+        Err(fs::TryLockError::Error(e)) => {
+            return Err(e).with_context(|| format!("locking {}", lock_path.display()));
+        }
+    }
     let results_path = out.join("results.jsonl");
     let existing = results::read(&results_path)?;
     let has_results = !existing.lines.is_empty() || existing.truncated;
@@ -298,11 +337,19 @@ pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &Run
         }
         _ => {}
     }
+    // A line this plan (and shard) never schedules would be summed into the summary as if it
+    // were one of its episodes: a results file edited or concatenated by hand is refused.
+    let planned: std::collections::BTreeSet<&str> = units.iter().map(|u| u.id.as_str()).collect();
+    if let Some((n, line)) = existing.lines.iter().enumerate().find(|(_, l)| !planned.contains(l.id.as_str())) {
+        bail!(
+            "{}: line {}: episode `{}` is not one this tournament{} schedules; choose another --out",
+            results_path.display(),
+            n + 1,
+            line.id,
+            if opts.shard.count > 1 { " shard" } else { "" }
+        );
+    }
     manifest.write(out)?;
-
-    let units: Vec<Unit> =
-        schedule(&prep.plan).into_iter().enumerate().filter(|(k, _)| opts.shard.owns(*k)).map(|(_, u)| u).collect();
-    preflight(prep, &units, &ghosts, factory)?;
     let done: std::collections::BTreeSet<&str> = existing.lines.iter().map(|l| l.id.as_str()).collect();
     let mut todo: Vec<&Unit> = units.iter().filter(|u| !done.contains(u.id.as_str())).collect();
     let skipped = units.len() - todo.len();
