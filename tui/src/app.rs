@@ -12,6 +12,8 @@ use sds_core::metrics::AgentMetrics;
 use sds_core::recording::Recording;
 use sds_core::world::Role;
 
+use crate::agentlog::LogPane;
+
 /// What the app is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
@@ -40,6 +42,12 @@ pub enum Msg {
     ToggleOverlay,
     /// Show or hide personal-space rings.
     ToggleRings,
+    /// Show or hide the selected agent's log (watch and replay).
+    ToggleLog,
+    /// Select the next agent (watch and replay): the panel and the log follow it.
+    NextAgent,
+    /// Select the previous agent (watch and replay).
+    PrevAgent,
     /// Simulation speed up (watch and replay).
     Faster,
     /// Simulation speed down (watch and replay).
@@ -112,6 +120,12 @@ pub struct App {
     pub saved: Option<String>,
     /// Lines for the status bar (warnings such as skipped recordings).
     pub notices: Vec<String>,
+    /// Agents' log lines, for the log pane.
+    pub log: LogPane,
+    /// Log pane visible (watch and replay).
+    pub show_log: bool,
+    /// The selected agent: a live slot in watch mode, a recording in replay mode.
+    pub selected: usize,
 }
 
 impl App {
@@ -156,7 +170,45 @@ impl App {
             dirty: true,
             saved: None,
             notices: Vec::new(),
+            log: LogPane::default(),
+            show_log: mode != Mode::Play,
+            selected: 0,
         }
+    }
+
+    /// Gives the session its agents' log lines; a replay starts on the first agent whose log has
+    /// a warning or a fault, since that is what an author opens it for.
+    pub fn with_log(mut self, log: LogPane) -> Self {
+        self.log = log;
+        self.log.pull(self.tick());
+        if self.mode == Mode::Replay
+            && let Some(i) = (0..self.selectable()).find(|&i| self.name_of(i).is_some_and(|n| self.log.has_notable(n)))
+        {
+            self.selected = i;
+        }
+        self
+    }
+
+    /// How many agents Tab cycles through: live agents when watching, recordings in a replay.
+    fn selectable(&self) -> usize {
+        match self.mode {
+            Mode::Play => 0,
+            Mode::Watch => self.episode.world.live.len(),
+            Mode::Replay => self.episode.world.ghosts.len(),
+        }
+    }
+
+    fn name_of(&self, i: usize) -> Option<&str> {
+        match self.mode {
+            Mode::Play => None,
+            Mode::Watch => self.episode.world.live.get(i).map(|a| a.name.as_str()),
+            Mode::Replay => self.episode.world.ghosts.get(i).map(|g| g.agent.name.as_str()),
+        }
+    }
+
+    /// The name of the selected agent, whose log the pane shows (watch and replay).
+    pub fn selected_name(&self) -> Option<&str> {
+        self.name_of(self.selected)
     }
 
     /// True when frames would change the picture (not paused, not ended).
@@ -191,6 +243,7 @@ impl App {
                 c.end_episode(self.episode.world.live[slot].outcome.unwrap_or(Outcome::Timeout));
             }
             self.ended = Some(self.episode.result().metrics);
+            self.log.pull(self.tick());
         }
     }
 
@@ -199,12 +252,15 @@ impl App {
             self.end();
             return;
         }
+        // Lines written during this tick's calls (standard error before a fault) belong to it.
+        let acting = self.tick();
         let keys = std::mem::take(&mut self.pending_keys);
         let human = self.human;
         let mut keys = Some(keys);
         self.episode.tick(&mut self.controllers, &mut |slot| {
             if Some(slot) == human { keys.take().unwrap_or_default() } else { Vec::new() }
         });
+        self.log.pull(acting);
         self.push_trails();
         if self.finished() {
             self.end();
@@ -268,6 +324,15 @@ impl App {
             Msg::ToggleTrails => self.show_trails = !self.show_trails,
             Msg::ToggleOverlay => self.show_overlay = !self.show_overlay,
             Msg::ToggleRings => self.show_rings = !self.show_rings,
+            Msg::ToggleLog => self.show_log = !self.show_log,
+            Msg::NextAgent | Msg::PrevAgent => {
+                let n = self.selectable();
+                if n == 0 {
+                    return;
+                }
+                let step = if msg == Msg::NextAgent { 1 } else { n - 1 };
+                self.selected = (self.selected.min(n - 1) + step) % n;
+            }
             Msg::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
             Msg::Slower => self.speed = self.speed.saturating_sub(1),
             Msg::StepOnce => {

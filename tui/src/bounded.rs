@@ -25,6 +25,8 @@ pub enum Kind {
     Key,
     /// Files sds itself writes and reads back (tournament results, checkpoints, models).
     Output,
+    /// Agent logs read back by `sds replay` (`sds run --log` files, tournament episode logs).
+    Log,
 }
 
 impl Kind {
@@ -38,6 +40,7 @@ impl Kind {
             Kind::Asset => 256 * MIB,
             Kind::Key => MIB,
             Kind::Output => 512 * MIB,
+            Kind::Log => 64 * MIB,
         }
     }
 

@@ -54,6 +54,13 @@ enum Command {
     Replay {
         /// A recording (.json) or a room name.
         target: String,
+        /// Show the agents' log lines from FILE (`sds run --log` output or a tournament episode
+        /// log; a tournament replay finds its own `logs/<episode>.log`).
+        #[arg(long, value_name = "FILE")]
+        log: Option<PathBuf>,
+        /// The episode of a multi-episode `--log` file to show (default: the first).
+        #[arg(long, value_name = "N", requires = "log")]
+        log_episode: Option<u64>,
     },
     /// Run a tournament of agents over scenarios and seeds (docs/TOURNAMENTS.md).
     Tournament(sds::tournament::Args),
@@ -291,13 +298,23 @@ fn run() -> Result<()> {
             let loaded = load(&scenario, &overrides)?;
             let room = room.or_else(|| loaded.scenario.ghosts.clone());
             let room = room.filter(|r| store.recording_files(r).is_ok_and(|f| !f.is_empty()));
-            let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
+            let sink = sds::agentlog::LogSink::default();
+            let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?.with_log(Arc::clone(&sink));
             let factory = |s: &sds_core::episode::Setup| agents.controller(s);
-            let mut app = play::watch_session(&store, &loaded, room.as_deref(), seed, &factory)?;
+            let app = play::watch_session(&store, &loaded, room.as_deref(), seed, &factory)?;
+            let mut app = app.with_log(sds::agentlog::LogPane::live(sink));
             term::run(&mut app, &mut |_| None)?;
         }
-        Some(Command::Replay { target }) => {
+        Some(Command::Replay { target, log, log_episode }) => {
             let mut app = play::replay_session(&store, &target)?;
+            if let Some(path) = log.or_else(|| play::tournament_log(&store, &target)) {
+                let names: Vec<String> = app.episode.world.ghosts.iter().map(|g| g.agent.name.clone()).collect();
+                let names: Vec<&str> = names.iter().map(String::as_str).collect();
+                let file = sds::agentlog::read_log_file(&path, &names, log_episode)
+                    .with_context(|| format!("reading the log {}", path.display()))?;
+                app.notices.extend(file.notes);
+                app = app.with_log(sds::agentlog::LogPane::fixed(file.lines));
+            }
             term::run(&mut app, &mut |_| None)?;
         }
         Some(Command::Serve(args)) => sds::serve::main(args, &store, &overrides)?,

@@ -162,6 +162,23 @@ pub fn watch_session(
     Ok(App::new(Mode::Watch, title, episode, controllers))
 }
 
+/// The log a tournament wrote beside the replay `target` (a recording file or a room of
+/// `DIR/replays`): `DIR/logs/<episode>.log`, if there is one.
+pub fn tournament_log(store: &Store, target: &str) -> Option<std::path::PathBuf> {
+    let path = Path::new(target);
+    let episode_dir = if std::fs::symlink_metadata(path).is_ok() || target.ends_with(".json") {
+        path.parent()?.to_path_buf()
+    } else {
+        store.room_dir(target).ok()?
+    };
+    // Absolute, so that `rooms/<episode>/x.json` given from inside `DIR/replays` finds `DIR`.
+    let episode_dir = std::fs::canonicalize(episode_dir).ok()?;
+    let episode = episode_dir.file_name()?.to_str()?.to_owned();
+    let rooms = episode_dir.parent()?;
+    let log = rooms.parent()?.parent()?.join("logs").join(format!("{episode}.log"));
+    (rooms.file_name()? == "rooms" && crate::bounded::is_regular_file(&log)).then_some(log)
+}
+
 /// Builds a replay session from a recording file or a room name.
 pub fn replay_session(store: &Store, target: &str) -> Result<App> {
     let path = Path::new(target);

@@ -13,13 +13,17 @@ use sds_core::goal::GoalKind;
 use sds_core::map::GemColor;
 use sds_core::world::{Body, Role};
 
+use crate::agentlog::LineKind;
 use crate::app::{App, Mode, SPEEDS};
+use sds_host::LogLevel;
 
 /// Smallest terminal the game draws in.
 pub const MIN_WIDTH: u16 = 64;
 /// Smallest terminal height.
 pub const MIN_HEIGHT: u16 = 20;
 const PANEL: u16 = 34;
+/// Agents listed in the side panel while the log pane is open.
+const LIST_WITH_LOG: usize = 5;
 
 /// The paper's colours: the player in blue, ghosts in orange.
 pub const PLAYER: Color = Color::Rgb(80, 150, 255);
@@ -62,13 +66,20 @@ fn dim(c: Color) -> Color {
 }
 
 impl App {
-    /// The agent whose numbers the side panel shows: the human, else the first live agent.
+    /// The agent whose numbers the side panel shows: the human, else the selected live agent.
     pub fn focus(&self) -> Option<usize> {
-        self.human.or((!self.episode.world.live.is_empty()).then_some(0))
+        let live = self.episode.world.live.len();
+        self.human.or((live > 0).then(|| self.selected.min(live - 1)))
+    }
+
+    /// True when the log pane is wanted: watch or replay, with an agent to show.
+    fn log_open(&self) -> bool {
+        self.show_log && self.mode != Mode::Play && self.selected_name().is_some()
     }
 
     fn body_color(&self, b: &Body) -> Color {
         match b.role {
+            Role::Ghost { track } if self.mode == Mode::Replay && track == self.selected => Color::White,
             Role::Ghost { .. } => GHOST,
             Role::Live { slot } if Some(slot) == self.human => PLAYER,
             Role::Live { slot } => {
@@ -157,7 +168,9 @@ impl App {
             Mode::Replay => self.replay_end as f64 * DT,
             _ => cfg.time_limit as f64 * DT,
         };
-        let mut status = vec![Span::raw(format!(" {secs:5.1} s / {limit:.0} s"))];
+        // A replay of a few ticks would read "/ 0 s".
+        let limit = if limit < 10.0 { format!("{limit:.1}") } else { format!("{limit:.0}") };
+        let mut status = vec![Span::raw(format!(" {secs:5.1} s / {limit} s"))];
         if self.paused {
             status.push(Span::styled("  paused", Style::new().yellow().bold()));
         }
@@ -226,7 +239,16 @@ impl App {
             format!(" agents: {} live, {ghosts} ghosts here", world.live.len()),
             Style::new().add_modifier(Modifier::UNDERLINED),
         )));
-        for (slot, a) in world.live.iter().enumerate() {
+        // With the log open the list shows a window round the selected agent, so the log keeps
+        // its rows in a crowd.
+        let n = world.live.len();
+        let (from, to) = if self.log_open() && n > LIST_WITH_LOG {
+            let from = self.selected.min(n - 1).saturating_sub(LIST_WITH_LOG / 2).min(n - LIST_WITH_LOG);
+            (from, from + LIST_WITH_LOG)
+        } else {
+            (0, n)
+        };
+        for (slot, a) in world.live.iter().enumerate().take(to).skip(from) {
             let body = &world.bodies[a.id as usize];
             let (status, style) = match a.outcome {
                 None => ("running".to_string(), Style::new()),
@@ -245,10 +267,44 @@ impl App {
                 Span::styled(status, style),
             ]));
         }
+        if to - from < n {
+            lines.push(Line::from(Span::styled(
+                format!(" {} more · tab selects", n - (to - from)),
+                Style::new().dark_gray(),
+            )));
+        }
         for n in &self.notices {
             lines.push(Line::from(Span::styled(format!(" {n}"), Style::new().yellow())));
         }
         lines
+    }
+
+    /// The selected agent's log up to the current tick, newest at the bottom, wrapped to `width`
+    /// cells and cut to the last `height` rows.
+    fn log_lines(&self, name: &str, width: usize, height: usize) -> Vec<Line<'static>> {
+        let width = width.max(8);
+        let mut rows: Vec<Line<'static>> = Vec::new();
+        for (at, l) in self.log.lines_of(name, self.tick()) {
+            let style = match l.kind {
+                LineKind::Log(LogLevel::Debug) => Style::new().dark_gray(),
+                LineKind::Log(LogLevel::Info) => Style::new(),
+                LineKind::Log(LogLevel::Warn) => Style::new().yellow(),
+                LineKind::Log(LogLevel::Error) | LineKind::Fault => Style::new().red().bold(),
+                LineKind::Log(LogLevel::Stderr) => Style::new().magenta(),
+            };
+            // Lines outside `act` show the tick they belong to; only init's read "init".
+            let at = if l.tick.is_none() && at == 0 { " init".to_owned() } else { format!("{at:>5}") };
+            let text = format!("{at} {}: {}", l.kind.name(), l.message);
+            for (i, row) in wrap(&text, width - 1, 6).into_iter().enumerate() {
+                let indent = if i == 0 { " " } else { "       " };
+                rows.push(Line::from(Span::styled(format!("{indent}{row}"), style)));
+            }
+        }
+        if rows.is_empty() {
+            rows.push(Line::from(Span::styled(" no log lines yet", Style::new().dark_gray())));
+        }
+        let skip = rows.len().saturating_sub(height);
+        rows.split_off(skip)
     }
 
     fn render_help(&self, area: Rect, buf: &mut Buffer) {
@@ -260,6 +316,8 @@ impl App {
             ("t", "trails"),
             ("o", "plans and predictions"),
             ("p", "personal-space rings"),
+            ("tab / S-tab", "select agent (watch, replay)"),
+            ("l", "selected agent's log (watch, replay)"),
             ("+ / -", "simulation speed (watch, replay)"),
             (". ", "one tick (watch, replay)"),
             ("[ / ]", "seek 5 s (replay)"),
@@ -320,6 +378,24 @@ impl App {
     }
 }
 
+/// Cuts `text` into rows of at most `width` characters, breaking after a space where one is near,
+/// with rows after the first `indent` narrower. Control characters are dropped.
+fn wrap(text: &str, width: usize, indent: usize) -> Vec<String> {
+    let mut chars: &[char] = &text.chars().filter(|c| !c.is_control()).collect::<Vec<_>>();
+    let mut rows = Vec::new();
+    while !chars.is_empty() {
+        let w = if rows.is_empty() { width } else { width.saturating_sub(indent).max(4) };
+        let cut = if chars.len() <= w {
+            chars.len()
+        } else {
+            chars[..w].iter().rposition(|c| *c == ' ').filter(|&i| i >= w / 2).map_or(w, |i| i + 1)
+        };
+        rows.push(chars[..cut].iter().collect::<String>().trim_end().to_owned());
+        chars = &chars[cut..];
+    }
+    rows
+}
+
 /// Splits the screen into the world (square in pixels, so twice as wide as tall in cells),
 /// the side panel and the status line.
 pub fn layout(area: Rect) -> (Rect, Rect, Rect) {
@@ -348,13 +424,34 @@ impl Widget for &App {
             .y_bounds([0.0, self.episode.world.map.height])
             .paint(|ctx| self.draw_world(ctx))
             .render(world_area, buf);
-        Paragraph::new(self.panel_lines())
+        let info = self.panel_lines();
+        // The log takes what the numbers leave, if that is enough to read a few lines.
+        let log_rows = panel_area.height.saturating_sub(info.len() as u16 + 1);
+        let log_name = self.selected_name().filter(|_| self.log_open() && log_rows >= 5);
+        let (info_area, log_area) = match log_name {
+            Some(_) => {
+                let [a, b] =
+                    Layout::vertical([Constraint::Length(info.len() as u16 + 1), Constraint::Min(1)]).areas(panel_area);
+                (a, Some(b))
+            }
+            None => (panel_area, None),
+        };
+        Paragraph::new(info)
             .block(Block::new().borders(Borders::LEFT).title(Span::styled(title, Style::new().bold())))
-            .render(panel_area, buf);
+            .render(info_area, buf);
+        if let (Some(name), Some(area)) = (log_name, log_area) {
+            let block = Block::new()
+                .borders(Borders::LEFT | Borders::TOP)
+                .title(Span::styled(format!(" log · {name} "), Style::new().bold()));
+            let inner = block.inner(area);
+            Paragraph::new(self.log_lines(name, inner.width as usize, inner.height as usize))
+                .block(block)
+                .render(area, buf);
+        }
         let hint = match self.mode {
             Mode::Play => " arrows/wasd move · space pause · t trails · p rings · ? help · q quit",
-            Mode::Watch => " space pause · +/- speed · . step · o plans · t trails · ? help · q quit",
-            Mode::Replay => " space pause · +/- speed · . step · [ ] seek · t trails · ? help · q quit",
+            Mode::Watch => " space pause · +/- speed · . step · tab agent · l log · o plans · ? help · q quit",
+            Mode::Replay => " space pause · +/- speed · . step · [ ] seek · tab agent · l log · ? help · q quit",
         };
         Paragraph::new(Span::styled(hint, Style::new().dark_gray())).render(status_area, buf);
         if let Some(m) = &self.ended {
