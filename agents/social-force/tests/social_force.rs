@@ -16,6 +16,16 @@ fn bad_goals_and_params_are_init_errors_naming_the_field() {
     checks::bad_goals_and_params_are_init_errors::<SocialForce>("speed, tau, a, b, k, lambda, noise, bias, margin");
 }
 
+/// The case CI once found, slow and slightly offset: neither walker arrived. Both now arrive at
+/// tick 853 (743 for the straight trip at full speed); the budget is the property's.
+#[test]
+fn a_slow_nearly_head_on_pair_does_not_deadlock() {
+    let (offset, speed, gap) = (-6.940137987631947, 0.6, 385.93343513040793);
+    let r = checks::head_on::<SocialForce>(offset, speed, gap, (3.0 * (gap + 60.0) / speed + 300.0) as u64);
+    assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
+    assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
@@ -24,7 +34,7 @@ proptest! {
     // (20 px) beyond contact, too short to stop two people closing at 3 m/s or more (docs/DESIGN.md).
     fn head_on_in_open_space_never_touches(offset in -8.0..8.0f64, speed in 0.6..1.5f64, gap in 200.0..400.0f64) {
         // Negotiating a near-symmetric head-on slows both walkers (at 0.6 px/tick and a 386 px gap
-        // they arrive after 1158 ticks against 743 at full speed), so the budget scales with the trip:
+        // they arrive after 853 ticks against 743 at full speed), so the budget scales with the trip:
         // the claim here is arrival without contact, not a time.
         let budget = (3.0 * (gap + 60.0) / speed + 300.0) as u64;
         let r = checks::head_on::<SocialForce>(offset, speed, gap, budget);
