@@ -84,10 +84,10 @@ impl Agents {
             Some(path) => {
                 // Read here rather than by the host, so the file is bounded like every other read.
                 let context = || format!("agent `{name}`: loading {}", path.display());
-                note_compile(&self.host, &path);
                 let bytes = crate::bounded::read(&path, crate::bounded::Kind::Asset).with_context(context)?;
-                let stem =
-                    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned());
+                let stem = stem(&path);
+                // Under the lock, so parallel episodes wait for the one compile and it says so once.
+                note_compile_bytes(&self.host, &stem, &bytes);
                 self.host.load(&stem, &bytes).with_context(context)?
             }
             None => {
@@ -119,19 +119,41 @@ impl Agents {
 }
 
 /// Components from this size on take seconds to compile, so their first load says so.
-const NOTE_COMPILE_BYTES: u64 = 1 << 20;
+const NOTE_COMPILE_BYTES: usize = 1 << 20;
+
+/// The start of every component binary: magic, version 0x0d, layer 1.
+const COMPONENT_HEADER: [u8; 8] = [0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00];
+
+/// An agent file's name as the host names it: the file name without `.wasm`.
+fn stem(path: &Path) -> String {
+    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+}
 
 /// Prints "compiling NAME (18 MB, first time only)" before a large component's first compile.
 pub fn note_compile(host: &Host, path: &Path) {
-    let large = std::fs::metadata(path).is_ok_and(|m| m.len() >= NOTE_COMPILE_BYTES);
-    // A read error here is reported by the load that follows.
-    if let Some(bytes) = large.then(|| std::fs::read(path).ok()).flatten()
-        && !host.is_cached(&bytes)
-    {
-        let name = path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned());
-        let mb = bytes.len() as f64 / 1e6;
-        eprintln!("compiling {name} ({mb:.0} MB, first time only)");
+    // Files the host refuses unread need no note, and a read error here is reported by the load
+    // that follows.
+    let size_ok = std::fs::metadata(path)
+        .is_ok_and(|m| m.len() >= NOTE_COMPILE_BYTES as u64 && m.len() <= sds_host::MAX_COMPONENT_BYTES as u64);
+    if let Some(bytes) = size_ok.then(|| crate::bounded::read(path, crate::bounded::Kind::Asset).ok()).flatten() {
+        note_compile_bytes(host, &stem(path), &bytes);
     }
+}
+
+/// [`note_compile`] for bytes already read; silent for what the host refuses before compiling
+/// (not a component, too large), so a refusal stays one line.
+fn note_compile_bytes(host: &Host, name: &str, bytes: &[u8]) {
+    if let Some(line) = compile_note(name, bytes, |b| host.is_cached(b)) {
+        eprintln!("{line}");
+    }
+}
+
+/// The note for a component the host will compile, if it is large enough to take a while.
+fn compile_note(name: &str, bytes: &[u8], cached: impl FnOnce(&[u8]) -> bool) -> Option<String> {
+    let compiles = (NOTE_COMPILE_BYTES..=sds_host::MAX_COMPONENT_BYTES).contains(&bytes.len())
+        && bytes.starts_with(&COMPONENT_HEADER)
+        && !cached(bytes);
+    compiles.then(|| format!("compiling {name} ({:.0} MB, first time only)", bytes.len() as f64 / 1e6))
 }
 
 /// A host with the on-disk compile cache, for `sds agent check`.
@@ -164,5 +186,25 @@ pub fn apply_overrides(scenario: &mut sds_core::scenario::Scenario, overrides: &
                 text.into_owned()
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_large_component_that_is_not_cached_gets_the_compile_note() {
+        let mut component = COMPONENT_HEADER.to_vec();
+        component.resize(18_400_000, 0);
+        let note = compile_note("py-walker", &component, |_| false);
+        assert_eq!(note.as_deref(), Some("compiling py-walker (18 MB, first time only)"));
+        assert_eq!(compile_note("py-walker", &component, |_| true), None, "the cache serves it");
+        assert_eq!(compile_note("small", &component[..1000], |_| false), None);
+        let mut core = component.clone();
+        core[4] = 1;
+        assert_eq!(compile_note("core", &core, |_| false), None, "refused before compiling");
+        component.resize(sds_host::MAX_COMPONENT_BYTES + 1, 0);
+        assert_eq!(compile_note("huge", &component, |_| false), None, "refused as too large");
     }
 }

@@ -2,6 +2,7 @@
 //!
 //! The binary (`main.rs`) only parses arguments and calls into these modules.
 
+pub mod agent_new;
 pub mod agentlog;
 pub mod agents;
 pub mod app;

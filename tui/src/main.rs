@@ -161,6 +161,17 @@ enum AgentCommand {
     },
     /// List the bundled agents.
     List,
+    /// Write a new agent project that builds with one command and passes `sds agent check`.
+    New {
+        /// Folder to create; its name is the agent's name.
+        path: PathBuf,
+        /// Language of the project.
+        #[arg(long, value_enum, default_value_t = sds::agent_new::Lang::Rust)]
+        lang: sds::agent_new::Lang,
+        /// The agents/sdk folder a Rust project depends on by path (default: the checkout sds was built from).
+        #[arg(long, value_name = "DIR")]
+        sdk: Option<PathBuf>,
+    },
 }
 
 #[derive(Subcommand)]
@@ -326,6 +337,9 @@ fn run() -> Result<()> {
             if !check_agent(&file, ticks)? {
                 std::process::exit(1);
             }
+        }
+        Some(Command::Agent { command: AgentCommand::New { path, lang, sdk } }) => {
+            print!("{}", sds::agent_new::create(&path, lang, sdk.as_deref())?.next_steps());
         }
         Some(Command::Agent { command: AgentCommand::List }) => {
             for name in sds_bundled::names() {
