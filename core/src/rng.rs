@@ -83,8 +83,31 @@ mod tests {
         let mut r = Rng::new(42);
         let got: Vec<u64> = (0..3).map(|_| r.next_u64()).collect();
         insta::assert_debug_snapshot!(got);
-        assert_eq!(derive_seed(1, &[2, 3]), derive_seed(1, &[2, 3]));
-        assert_ne!(derive_seed(1, &[2, 3]), derive_seed(1, &[3, 2]));
+        // Pinned, so a change to the derivation fails here and not in a replay years later.
+        let seeds = [derive_seed(1, &[2, 3]), derive_seed(1, &[3, 2]), derive_seed(1, &[2]), derive_seed(1, &[])];
+        assert_eq!(seeds, [35541017812290143, 3857191199132580114, 3086763086928833874, 10451216379200822465]);
+    }
+
+    #[test]
+    fn splitmix_and_fnv_match_their_published_vectors() {
+        // Vigna's SplitMix64 from state 0, and the FNV-1a 64-bit test vectors.
+        assert_eq!(splitmix64(&mut 0), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(
+            [hash_str(""), hash_str("a"), hash_str("foobar")],
+            [0xCBF2_9CE4_8422_2325, 0xAF63_DC4C_8601_EC8C, 0x8594_4171_F739_67E8]
+        );
+    }
+
+    #[test]
+    fn below_hits_every_value_evenly() {
+        let mut r = Rng::new(9);
+        let mut counts = [0u32; 5];
+        for _ in 0..50_000 {
+            counts[r.below(5) as usize] += 1;
+        }
+        // 10,000 expected each; a fair draw strays by about 90 (one sigma).
+        assert!(counts.iter().all(|&c| (9_500..10_500).contains(&c)), "{counts:?}");
+        assert_eq!(r.below(0), 0, "n = 0 is read as 1");
     }
 
     #[test]

@@ -266,9 +266,14 @@ fn eval_ethucy_trains_and_scores_both_models_on_a_split() {
     assert!(o.status.success(), "{}", text(&o));
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
     let row = &json["rows"][0];
+    // Hotel's constant-velocity ADE is 0.32 m (docs/RESULTS.md); each model predicts a residual
+    // over it, so even one epoch must land near it: a model that ignores its input (standing
+    // still, or a lost residual) scores several times worse.
+    let cv = row["cv"][0].as_f64().unwrap();
+    assert!((0.31..0.33).contains(&cv), "{row}");
     for k in ["gru", "oracle"] {
         let ade = row[k][0].as_f64().unwrap();
-        assert!(ade.is_finite() && ade > 0.0, "{k}: {row}");
+        assert!((0.5 * cv..1.5 * cv).contains(&ade), "{k}: {row}");
     }
     for m in ["any", "conditioned"] {
         let bytes = std::fs::read(out.join("hotel").join(format!("{m}.safetensors"))).unwrap();

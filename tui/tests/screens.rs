@@ -14,8 +14,13 @@ use sds_core::recording::Recording;
 use sds_core::testing::{Seek, Wander};
 use sds_host::LogLevel;
 
+/// The native stand-in for slot `i`: the first seeks its goal, the rest wander.
+fn native_one(i: usize) -> Box<dyn Controller> {
+    if i == 0 { Box::new(Seek) } else { Box::new(Wander::default()) }
+}
+
 fn native(n: usize) -> Vec<Box<dyn Controller>> {
-    (0..n).map(|i| if i == 0 { Box::new(Seek) as Box<dyn Controller> } else { Box::new(Wander::default()) }).collect()
+    (0..n).map(native_one).collect()
 }
 
 fn ghosts() -> Vec<Arc<Recording>> {
@@ -25,11 +30,25 @@ fn ghosts() -> Vec<Arc<Recording>> {
     r.recordings.into_iter().take(12).map(Arc::new).collect()
 }
 
+/// The game as `sds play` starts it: the human is the real bundled keyboard agent (WASM), so the
+/// keys sent are what moves it.
 fn game() -> App {
     let s = catalog::load("three_rooms").unwrap().scenario;
-    let n = s.agents.len();
     let ep = Episode::new(&s, &ghosts(), 3).unwrap();
-    App::new(Mode::Play, "sds · three_rooms · room test · 12 ghosts".into(), ep, native(n))
+    let agents = sds::agents::Agents::new(None, Default::default()).unwrap();
+    let controllers = ep
+        .setups
+        .iter()
+        .enumerate()
+        .map(|(i, setup)| if setup.human { agents.controller(setup).unwrap() } else { native_one(i) })
+        .collect();
+    App::new(Mode::Play, "sds · three_rooms · room test · 12 ghosts".into(), ep, controllers)
+}
+
+/// Where the human is.
+fn human_at(app: &App) -> sds_core::dynamics::Vec2 {
+    let slot = app.human.unwrap();
+    app.episode.world.bodies[app.episode.world.live[slot].id as usize].pose.position()
 }
 
 fn frame(app: &App, w: u16, h: u16) -> String {
@@ -48,11 +67,17 @@ fn mid_game_with_ghosts_trails_and_rings() {
     let mut app = game();
     app.update(Msg::ToggleTrails);
     app.update(Msg::ToggleRings);
+    let start = human_at(&app);
+    let mut idle = game();
     for _ in 0..300 {
         app.update(Msg::AgentKey(KeyEvent { key: Key::Up, action: KeyAction::Repeat }));
         app.update(Msg::Frame);
+        idle.update(Msg::Frame);
     }
     assert_eq!(app.tick(), 300);
+    // Held Up walks the player off; without keys the keyboard agent stands still.
+    assert!(human_at(&app).distance(start) > 100.0, "{:?} from {start:?}", human_at(&app));
+    assert!(human_at(&idle).distance(start) < 1e-9);
     insta::assert_snapshot!(frame(&app, 100, 36));
 }
 

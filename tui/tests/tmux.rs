@@ -56,10 +56,8 @@ fn room_files(dir: &Path) -> Vec<std::path::PathBuf> {
 
 #[test]
 fn playing_in_tmux_adds_exactly_one_recording_to_the_room() {
-    if !tmux_available() {
-        eprintln!("skipping: tmux is not installed (apt-get install tmux) and this test needs a real terminal");
-        return;
-    }
+    // A skipped end-to-end test reads as a pass; .ci/run installs tmux where it is missing.
+    assert!(tmux_available(), "tmux is not installed (apt-get install tmux): this test plays in a real terminal");
     let data = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_sds");
     let tmux = Tmux { socket: format!("sds-test-{}", std::process::id()) };

@@ -147,6 +147,7 @@ fn a_short_training_run_lowers_the_validation_loss() {
     let (train, val) = (dataset(&[1, 2]), dataset(&[3]));
     let mut t = Trainer::new(&train, &val, config(7)).unwrap();
     let before = t.val_loss();
+    let untrained = evaluate(&ModelSet::from_blobs(&[t.model().to_bytes()]).unwrap(), &val).rows.last().unwrap().model;
     let mut last = None;
     while !t.done() {
         last = Some(t.epoch());
@@ -158,7 +159,9 @@ fn a_short_training_run_lowers_the_validation_loss() {
     let table = evaluate(&ModelSet::from_blobs(&[model.to_bytes()]).unwrap(), &val);
     let all = table.rows.last().unwrap();
     assert_eq!(all.predicted, val.len());
-    assert!(all.model.ade.is_finite() && all.cv.ade > 0.0, "{all:?}");
+    // Rolled out tick by tick, the trained network must also track the walkers better than it
+    // did before training.
+    assert!(all.model.ade < 0.8 * untrained.ade && all.model.fde < untrained.fde, "{all:?} against {untrained:?}");
 }
 
 #[test]

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use sds_core::agent::Controller;
 use sds_core::episode::{Episode, EpisodeResult, run_episode};
 use sds_core::recording::Recording;
-use sds_core::testing::Seek;
+use sds_core::testing::Wander;
 use sds_tests::{native_controllers, scenario};
 
 fn run(name: &str, ghosts: &[Arc<Recording>], seed: u64) -> EpisodeResult {
@@ -30,12 +30,22 @@ fn same_seed_gives_identical_recordings() {
 
 #[test]
 fn results_do_not_depend_on_threads() {
-    let sequential: Vec<Vec<String>> = (0..4).map(|s| json(&run("crowded", &[], s))).collect();
-    let parallel: Vec<Vec<String>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..4).map(|s| scope.spawn(move || json(&run("crowded", &[], s)))).collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    // Episodes on threads share what real runs share, the ghosts' recordings, and run at the
+    // same time in opposite orders, so any state one episode leaks into another shows.
+    let ghosts: Vec<Arc<Recording>> = run("crowded", &[], 99).recordings.into_iter().map(Arc::new).collect();
+    let ghosts = &ghosts;
+    let sequential: Vec<Vec<String>> = (0..4).map(|s| json(&run("mixed_rooms", ghosts, s))).collect();
+    let parallel: Vec<Vec<Vec<String>>> = std::thread::scope(|scope| {
+        let forward = scope.spawn(move || (0..4).map(|s| json(&run("mixed_rooms", ghosts, s))).collect::<Vec<_>>());
+        let backward =
+            scope.spawn(move || (0..4).rev().map(|s| json(&run("mixed_rooms", ghosts, s))).collect::<Vec<_>>());
+        let mut backward = backward.join().unwrap();
+        backward.reverse();
+        vec![forward.join().unwrap(), backward]
     });
-    assert_eq!(sequential, parallel);
+    assert_eq!(parallel[0], sequential);
+    assert_eq!(parallel[1], sequential);
+    assert_ne!(sequential[0], sequential[1], "seeds must matter, or the comparison shows nothing");
 }
 
 #[test]
@@ -74,25 +84,39 @@ fn ghosts_follow_their_recordings_exactly() {
 
 #[test]
 fn snapshot_restored_mid_run_continues_identically() {
-    // Seek is stateless, so the world snapshot is the whole state of the run.
+    // Wanderers carry their own random state, so the snapshot is the episode and the controllers
+    // together; the two copies then run interleaved, tick by tick, so state shared between an
+    // episode and its clone would make them drift apart.
     let s = scenario("crowded");
-    let seekers =
-        || -> Vec<Box<dyn Controller>> { s.agents.iter().map(|_| Box::new(Seek) as Box<dyn Controller>).collect() };
     let mut ep = Episode::new(&s, &[], 5).unwrap();
-    let mut c = seekers();
-    ep.init(&mut c);
-    for _ in 0..300 {
-        ep.tick(&mut c, &mut |_| Vec::new());
-    }
-    let snapshot = ep.clone();
-    let finish = |mut e: Episode| {
-        let mut c = seekers();
-        while !e.is_done() {
-            e.tick(&mut c, &mut |_| Vec::new());
-        }
-        json(&e.result())
+    let start = json(&ep.clone().result());
+    let c: Vec<Wander> = s.agents.iter().map(|_| Wander::default()).collect();
+    let boxed = |c: &[Wander]| -> Vec<Box<dyn Controller>> {
+        c.iter().cloned().map(|w| Box::new(w) as Box<dyn Controller>).collect()
     };
-    let uninterrupted = finish(ep);
-    let restored = finish(snapshot);
-    assert_eq!(uninterrupted, restored);
+    let mut live = boxed(&c);
+    ep.init(&mut live);
+    for _ in 0..300 {
+        ep.tick(&mut live, &mut |_| Vec::new());
+    }
+    let mut copy = ep.clone();
+    assert_ne!(json(&copy.result()), start, "300 ticks in, the world has moved");
+    // The controllers' state is not reachable through `dyn Controller`: replay the same inits
+    // and ticks on fresh clones to bring them to the same point.
+    let mut twin = boxed(&c);
+    let mut warm = Episode::new(&s, &[], 5).unwrap();
+    warm.init(&mut twin);
+    for _ in 0..300 {
+        warm.tick(&mut twin, &mut |_| Vec::new());
+    }
+    assert_eq!(json(&warm.result()), json(&copy.result()));
+    while !ep.is_done() || !copy.is_done() {
+        if !ep.is_done() {
+            ep.tick(&mut live, &mut |_| Vec::new());
+        }
+        if !copy.is_done() {
+            copy.tick(&mut twin, &mut |_| Vec::new());
+        }
+    }
+    assert_eq!(json(&ep.result()), json(&copy.result()));
 }
