@@ -121,9 +121,6 @@ impl Agents {
 /// Components from this size on take seconds to compile, so their first load says so.
 const NOTE_COMPILE_BYTES: usize = 1 << 20;
 
-/// The start of every component binary: magic, version 0x0d, layer 1.
-const COMPONENT_HEADER: [u8; 8] = [0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00];
-
 /// An agent file's name as the host names it: the file name without `.wasm`.
 fn stem(path: &Path) -> String {
     path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
@@ -148,11 +145,11 @@ fn note_compile_bytes(host: &Host, name: &str, bytes: &[u8]) {
     }
 }
 
-/// The note for a component the host will compile, if it is large enough to take a while.
+/// The note for a component the host will compile, if it is large enough to take a while: not
+/// for one it refuses from the bytes alone (too large, not a component, unparsable, another
+/// interface version, an import it never offers), so a refusal stays one line.
 fn compile_note(name: &str, bytes: &[u8], cached: impl FnOnce(&[u8]) -> bool) -> Option<String> {
-    let compiles = (NOTE_COMPILE_BYTES..=sds_host::MAX_COMPONENT_BYTES).contains(&bytes.len())
-        && bytes.starts_with(&COMPONENT_HEADER)
-        && !cached(bytes);
+    let compiles = bytes.len() >= NOTE_COMPILE_BYTES && sds_host::precheck(name, bytes).is_ok() && !cached(bytes);
     compiles.then(|| format!("compiling {name} ({:.0} MB, first time only)", bytes.len() as f64 / 1e6))
 }
 
@@ -193,18 +190,33 @@ pub fn apply_overrides(scenario: &mut sds_core::scenario::Scenario, overrides: &
 mod tests {
     use super::*;
 
+    /// An empty component padded to `len` bytes by one custom section.
+    fn padded_component(len: usize) -> Vec<u8> {
+        let mut bytes = vec![0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00, 0x00];
+        let size = len - bytes.len() - 5;
+        for i in 0..5 {
+            // Five-byte LEB128, so the size's own length is fixed.
+            bytes.push(((size >> (7 * i)) & 0x7f) as u8 | if i < 4 { 0x80 } else { 0 });
+        }
+        bytes.extend_from_slice(&[3, b'p', b'a', b'd']);
+        bytes.resize(len, 0);
+        bytes
+    }
+
     #[test]
     fn only_a_large_component_that_is_not_cached_gets_the_compile_note() {
-        let mut component = COMPONENT_HEADER.to_vec();
-        component.resize(18_400_000, 0);
+        let mut component = padded_component(18_400_000);
+        assert_eq!(component.len(), 18_400_000);
+        sds_host::precheck("pad", &component).expect("a well-formed component");
         let note = compile_note("py-walker", &component, |_| false);
         assert_eq!(note.as_deref(), Some("compiling py-walker (18 MB, first time only)"));
         assert_eq!(compile_note("py-walker", &component, |_| true), None, "the cache serves it");
-        assert_eq!(compile_note("small", &component[..1000], |_| false), None);
+        assert_eq!(compile_note("small", &padded_component(1000), |_| false), None);
+        assert_eq!(compile_note("cut", &component[..1000], |_| false), None, "unparsable: refused before compiling");
         let mut core = component.clone();
         core[4] = 1;
         assert_eq!(compile_note("core", &core, |_| false), None, "refused before compiling");
-        component.resize(sds_host::MAX_COMPONENT_BYTES + 1, 0);
-        assert_eq!(compile_note("huge", &component, |_| false), None, "refused as too large");
+        let huge = padded_component(sds_host::MAX_COMPONENT_BYTES + 1);
+        assert_eq!(compile_note("huge", &huge, |_| false), None, "refused as too large");
     }
 }

@@ -238,8 +238,8 @@ fn a_python_component_too_large_or_truncated_gets_one_line_naming_the_file() {
             let o = sds(h, &args).output().unwrap();
             let err = String::from_utf8_lossy(&o.stderr).into_owned();
             assert!(!o.status.success(), "{args:?} should fail");
-            // A file the host starts compiling says so first; one that is refused unread does not.
-            let errors: Vec<&str> = err.lines().filter(|l| !l.starts_with("compiling cut (9 MB")).collect();
+            // Both are refused from the bytes alone, before any compile: no compile note either.
+            let errors: Vec<&str> = err.lines().collect();
             assert_eq!(errors.len(), 1, "{args:?}: one line:\n{err}");
             assert!(
                 errors[0].starts_with("error: ") && errors[0].contains(&format!("{}: {want}", path.display())),

@@ -209,15 +209,7 @@ impl Host {
     /// pre-instantiates against the sandbox linker.
     pub fn load(&self, name: &str, bytes: &[u8]) -> Result<Plugin, HostError> {
         let agent = name.to_owned();
-        if bytes.len() > MAX_COMPONENT_BYTES {
-            return Err(HostError::TooLarge { agent, bytes: bytes.len() as u64, max: MAX_COMPONENT_BYTES });
-        }
-        if bytes.len() < 8 || bytes[..4] != COMPONENT_HEADER[..4] {
-            return Err(HostError::NotWasm { agent });
-        }
-        if bytes[4..8] != COMPONENT_HEADER[4..8] {
-            return Err(HostError::CoreModule { agent });
-        }
+        precheck(name, bytes)?;
         let hash = hex(&Sha256::digest(bytes));
         let component = self.compile(name, bytes, &hash)?;
         // Most telling first: another interface version explains every other mismatch, and an
@@ -270,15 +262,84 @@ fn deserialize_cached(engine: &Engine, path: &Path) -> wasmtime::Result<Componen
     unsafe { Component::deserialize_file(engine, path) }
 }
 
+/// Refuses, without compiling, what the bytes alone show the host will refuse: too large, not a
+/// component, unparsable, another interface version, or an import the sandbox never offers.
+/// A large component takes seconds to compile, so this is also what decides whether a load will
+/// compile at all (and say so).
+pub fn precheck(name: &str, bytes: &[u8]) -> Result<(), HostError> {
+    let agent = name.to_owned();
+    if bytes.len() > MAX_COMPONENT_BYTES {
+        return Err(HostError::TooLarge { agent, bytes: bytes.len() as u64, max: MAX_COMPONENT_BYTES });
+    }
+    if bytes.len() < 8 || bytes[..4] != COMPONENT_HEADER[..4] {
+        return Err(HostError::NotWasm { agent });
+    }
+    if bytes[4..8] != COMPONENT_HEADER[4..8] {
+        return Err(HostError::CoreModule { agent });
+    }
+    precheck_imports(name, bytes)
+}
+
+/// The import checks of [`precheck`], from the component's own import section.
+fn precheck_imports(name: &str, bytes: &[u8]) -> Result<(), HostError> {
+    let imports = own_imports(bytes).map_err(|e| HostError::Compile {
+        agent: name.to_owned(),
+        message: format!("failed to parse WebAssembly module: {e}"),
+    })?;
+    if let Some(found) = imports.iter().find_map(|i| version_of(i)).filter(|v| v != crate::INTERFACE_VERSION) {
+        return Err(HostError::WrongVersion { agent: name.to_owned(), found });
+    }
+    // WASI interfaces the linker lacks (wasi:http) are named by the linker after compiling.
+    match imports.into_iter().find(|i| !offered_or_wasi(i)) {
+        Some(import) => Err(HostError::UnknownImport { agent: name.to_owned(), import }),
+        None => Ok(()),
+    }
+}
+
+/// The names of what the component itself imports (not its type imports, nor the imports of
+/// the modules and components nested in it), read from the binary without validating or
+/// compiling it.
+fn own_imports(bytes: &[u8]) -> Result<Vec<String>, wasmparser::BinaryReaderError> {
+    use wasmparser::Payload;
+    let mut depth = 0usize;
+    let mut names = Vec::new();
+    for payload in wasmparser::Parser::new(0).parse_all(bytes) {
+        match payload? {
+            Payload::ModuleSection { .. } | Payload::ComponentSection { .. } => depth += 1,
+            Payload::End(_) => depth = depth.saturating_sub(1),
+            Payload::ComponentImportSection(reader) if depth == 0 => {
+                for import in reader {
+                    let import = import?;
+                    // A world's `use` can import its types by name (`config`, ...): they need
+                    // no definition from the host.
+                    if !matches!(import.ty, wasmparser::ComponentTypeRef::Type(_)) {
+                        names.push(import.name.name.to_owned());
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(names)
+}
+
+/// `sds:agent@V` for an import of the interface's types at version V.
+fn version_of(import: &str) -> Option<String> {
+    import.strip_prefix("sds:agent/types@").map(|v| format!("sds:agent@{v}"))
+}
+
+/// True for the imports of the world (`log`, the types) and for WASI, which the linker judges.
+fn offered_or_wasi(import: &str) -> bool {
+    import == "log" || import.starts_with("wasi:") || import.starts_with("sds:agent/types@")
+}
+
 /// The exports the `sds:agent/agent` world requires.
 const REQUIRED_EXPORTS: [&str; 3] = ["init", "act", "end-episode"];
 
 /// The interface version the component imports, refused when it is not the host's.
 fn check_version(engine: &Engine, name: &str, component: &Component) -> Result<Option<String>, HostError> {
     let ty = component.component_type();
-    let version = ty
-        .imports(engine)
-        .find_map(|(import, _)| import.strip_prefix("sds:agent/types@").map(|v| format!("sds:agent@{v}")));
+    let version = ty.imports(engine).find_map(|(import, _)| version_of(import));
     match version {
         Some(found) if found != crate::INTERFACE_VERSION => {
             Err(HostError::WrongVersion { agent: name.to_owned(), found })
@@ -303,7 +364,7 @@ fn check_world(engine: &Engine, name: &str, component: &Component) -> Result<(),
         }
     }
     for (import, _) in ty.imports(engine) {
-        if import == "log" || import.starts_with("wasi:") || import.starts_with("sds:agent/types@") {
+        if offered_or_wasi(import) {
             continue;
         }
         problems.push(format!("imports `{import}`, which the sandbox does not provide"));

@@ -17,7 +17,7 @@ mod sandbox;
 pub use check::{CheckOptions, CheckReport, check_agent, check_agent_with};
 pub use controller::{Limits, LogLevel, LogLine, WasmController};
 pub use error::HostError;
-pub use host::{CacheStats, Host, HostConfig, MAX_COMPONENT_BYTES, Plugin};
+pub use host::{CacheStats, Host, HostConfig, MAX_COMPONENT_BYTES, Plugin, precheck};
 pub use sandbox::{
     HOST_CALL_FUEL, MAX_COMPONENT_HANDLES, MAX_HOST_CALL_BYTES, MAX_HOST_RESOURCES, MAX_INSTANCES, MAX_MEMORIES,
     MAX_RANDOM_BYTES, MAX_TABLE_ELEMENTS, MAX_TABLES,

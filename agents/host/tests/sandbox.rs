@@ -592,6 +592,29 @@ fn a_component_importing_what_the_sandbox_lacks_is_refused_naming_the_import() {
 }
 
 #[test]
+fn refusals_the_bytes_alone_show_cost_no_compile() {
+    // An 18 MB Python component takes 15 s to compile: what its import section or a damaged
+    // binary already shows must be refused first.
+    let fresh = Host::new(HostConfig::default()).expect("engine builds");
+    let mut cut = sds_bundled::bundled("greedy").expect("built").to_vec();
+    cut.truncate(cut.len() / 2);
+    let refused =
+        [importing(&["sds:agent/types@0.2.0"]), importing(&["sds:agent/types@0.1.0", "evil:net/socket"]), cut];
+    for bytes in &refused {
+        let e = fresh.load("bad", bytes).map(|_| ()).expect_err("refused");
+        assert!(sds_host::precheck("bad", bytes).is_err(), "{e}");
+    }
+    assert_eq!(fresh.cache_stats().misses, 0, "nothing was compiled");
+    // What only the linker knows (a WASI interface it lacks) still compiles first.
+    fresh
+        .load("bad", &importing(&["sds:agent/types@0.1.0", "wasi:http/types@0.2.0"]))
+        .map(|_| ())
+        .expect_err("refused");
+    assert_eq!(fresh.cache_stats().misses, 1);
+    sds_host::precheck("greedy", sds_bundled::bundled("greedy").expect("built")).expect("a good component passes");
+}
+
+#[test]
 fn a_component_larger_than_the_limit_is_refused_before_compiling() {
     let mut bytes = vec![0u8; sds_host::MAX_COMPONENT_BYTES + 1];
     bytes[..8].copy_from_slice(&[0x00, 0x61, 0x73, 0x6d, 0x0d, 0x00, 0x01, 0x00]);
