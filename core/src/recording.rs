@@ -30,7 +30,7 @@ pub const RECORDING_VERSION_MIN: u32 = 1;
 pub struct RecordedAgent {
     /// Display name (a player's name or the scenario's agent name).
     pub name: String,
-    /// Agent kind: a bundled agent name such as "keyboard" or "social", or "wasm:<file>".
+    /// Agent kind: a bundled agent name such as "keyboard" or "social", or `"wasm:<file>"`.
     pub kind: String,
     /// True when a person drove it.
     pub human: bool,

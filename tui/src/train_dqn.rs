@@ -44,7 +44,7 @@ pub struct DqnArgs {
     /// Seed for weights, exploration and replay sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output directory [default: dqn-<scenario>-<variant>-s<seed>].
+    /// Output directory (default: `dqn-<scenario>-<variant>-s<seed>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Room of ghosts to train among [default: the scenario's]; seeded with social players if empty.

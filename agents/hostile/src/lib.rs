@@ -18,7 +18,7 @@
 //! the modes the host neutralises must act exactly like it.
 #![cfg_attr(
     target_arch = "wasm32",
-    expect(unsafe_code, reason = "wit-bindgen's generated import glue, expanded in this crate")
+    allow(unsafe_code, reason = "wit-bindgen's generated import glue, expanded in this crate")
 )]
 
 #[cfg(target_arch = "wasm32")]

@@ -3,7 +3,7 @@
 //! Both models think in holonomic velocities (px/tick); this crate supplies the preferred
 //! velocity they start from ([`Walker::preferred_velocity`]), the others as discs with velocities
 //! ([`neighbours`]), and the conversion of the model's answer into a legal `(v_p, v_r)`
-//! ([`unicycle::track`]). It names only the SDK's plain types, so it runs natively in tests
+//! ([`unicycle::Tracker::track`]). It names only the SDK's plain types, so it runs natively in tests
 //! exactly as inside the components.
 
 pub mod error;

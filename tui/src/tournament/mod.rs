@@ -34,7 +34,7 @@ pub struct Args {
     /// The tournament file (TOML; see docs/TOURNAMENTS.md).
     #[arg(required = true)]
     pub file: Option<PathBuf>,
-    /// Output directory (default: tournament-<name>, or tournament-<name>-shard-I-of-N).
+    /// Output directory (default: `tournament-<name>`, or `tournament-<name>-shard-I-of-N`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores).

@@ -132,7 +132,7 @@ const EXACT_FLIPS: usize = 16;
 /// Under the null, each difference is as likely negative as positive, so flipping signs gives
 /// the null distribution of the mean. It is exact for any number of pairs, where a bootstrap
 /// test is not: with two pairs a shifted bootstrap can report p < 0.001, the sign-flip test
-/// gives 0.5. Exact enumeration up to [`EXACT_FLIPS`] pairs, `resamples` random patterns beyond
+/// gives 0.5. Exact enumeration up to `EXACT_FLIPS` (16) pairs, `resamples` random patterns beyond
 /// (with the `+1` that keeps a Monte Carlo p-value valid).
 pub fn sign_flip_p(diffs: &[f64], resamples: u32, seed: u64) -> f64 {
     let n = diffs.len();
