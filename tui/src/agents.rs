@@ -205,7 +205,7 @@ mod tests {
 
     #[test]
     fn only_a_large_component_that_is_not_cached_gets_the_compile_note() {
-        let mut component = padded_component(18_400_000);
+        let component = padded_component(18_400_000);
         assert_eq!(component.len(), 18_400_000);
         sds_host::precheck("pad", &component).expect("a well-formed component");
         let note = compile_note("py-walker", &component, |_| false);
