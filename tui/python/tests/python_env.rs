@@ -1,0 +1,154 @@
+//! The `sds_env` package as a user gets it: built with the pinned maturin into a venv under the
+//! cargo target dir, then checked from Python (`check_env.py`: Gymnasium's `check_env`,
+//! PettingZoo's `parallel_api_test`, determinism against `sds run`, bad arguments) against a
+//! reference this test computes with sds-core and `sds run`'s own code.
+#![expect(clippy::unwrap_used, reason = "test helpers fail loudly on unexpected errors")]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Arc;
+use std::time::Instant;
+
+use sds::agents::Agents;
+use sds_core::agent::Controller;
+use sds_core::episode::{Episode, Setup};
+use sds_core::recording::Recording;
+
+// The observation encoder of the extension itself, so the reference is encoded the same way.
+#[path = "../src/features.rs"]
+mod features;
+
+/// The scenario, learner and seed of the determinism check.
+const SCENARIO: &str = "mixed_rooms";
+const LEARNER: &str = "seeker";
+const SEED: u64 = 5;
+/// Others listed in an observation (the package's default).
+const K: usize = 8;
+
+/// The workspace's target dir (`target/tmp` → `target`).
+fn target_dir() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().to_owned()
+}
+
+fn here() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn ok(cmd: &mut Command) -> Output {
+    let o = cmd.output().unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+    assert!(o.status.success(), "{cmd:?} failed:\n{}", text(&o));
+    o
+}
+
+/// The venv with the pinned requirements, made once and reused while the pins stay the same.
+fn venv() -> PathBuf {
+    let venv = target_dir().join("sds-env-venv");
+    let pins = std::fs::read_to_string(here().join("requirements.txt")).unwrap();
+    let stamp = venv.join("requirements.stamp");
+    if std::fs::read_to_string(&stamp).ok().as_deref() != Some(pins.as_str()) {
+        let start = Instant::now();
+        ok(Command::new("python3").args(["-m", "venv", "--clear"]).arg(&venv));
+        ok(Command::new(venv.join("bin/pip"))
+            .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+            .arg(here().join("requirements.txt")));
+        std::fs::write(&stamp, &pins).unwrap();
+        eprintln!(
+            "venv with {}: {:.1} s",
+            pins.lines().filter(|l| l.contains("==")).count(),
+            start.elapsed().as_secs_f64()
+        );
+    }
+    venv
+}
+
+/// Builds the extension into `venv` with maturin in the workspace's own target dir, with the
+/// settings of the profile this test was built in, so that every crate but the extension (and
+/// pyo3, which builds differently for an extension module) is already built.
+fn develop(venv: &Path) {
+    let start = Instant::now();
+    let mut cmd = Command::new(venv.join("bin/maturin"));
+    cmd.args(["develop", "--quiet", "--manifest-path"]).arg(here().join("Cargo.toml"));
+    if cfg!(debug_assertions) {
+        // `--profile test` would build the library as a test harness; `dev` at the test
+        // profile's opt-level (root Cargo.toml) has the same settings, so cargo reuses the
+        // crates `cargo test` built.
+        cmd.args(["--profile", "dev"]).env("CARGO_PROFILE_DEV_OPT_LEVEL", "1");
+    } else {
+        cmd.arg("--release");
+    }
+    ok(cmd
+        .env("VIRTUAL_ENV", venv)
+        .env("CARGO_TARGET_DIR", target_dir())
+        .env("PATH", format!("{}:{}", venv.join("bin").display(), std::env::var("PATH").unwrap_or_default())));
+    eprintln!("maturin develop: {:.1} s", start.elapsed().as_secs_f64());
+}
+
+/// The reference of the determinism check: the learner's observation at each decision, from
+/// sds-core with the scenario's own agents, and `sds run`'s metrics rows for the same episode.
+fn reference(ghosts: &[Arc<Recording>]) -> serde_json::Value {
+    let loaded = sds::catalog::load(SCENARIO).unwrap();
+    let agents = Agents::new(None, Default::default()).unwrap();
+    let factory = |s: &Setup| agents.controller(s);
+    let report = sds::run::run_many(&loaded, ghosts, Some("ref".into()), SEED, 1, &factory).unwrap();
+    let seed = sds::run::episode_seed(SEED, 0);
+    let mut episode = Episode::new(&loaded.scenario, ghosts, seed).unwrap();
+    sds::run::fill_assets(&loaded, &mut episode).unwrap();
+    let slot = loaded.scenario.agents.iter().position(|a| a.name == LEARNER).unwrap();
+    let mut controllers: Vec<Box<dyn Controller>> =
+        episode.setups.iter().map(factory).collect::<Result<_, _>>().unwrap();
+    episode.init(&mut controllers);
+    let mut observations = Vec::new();
+    let mut buf = Vec::new();
+    while !episode.is_done() && episode.world.is_running(slot) {
+        if episode.world.awaits_decision(slot) {
+            let obs = episode.world.observe(slot, &episode.config, Vec::new());
+            features::encode(&obs, &episode.world.map, episode.config.time_limit, K, &mut buf);
+            observations.push(buf.clone());
+        }
+        episode.tick(&mut controllers, &mut |_| Vec::new());
+    }
+    serde_json::json!({
+        "scenario": SCENARIO,
+        "agent": LEARNER,
+        "kind": loaded.scenario.agents[slot].kind,
+        "seed": SEED,
+        "episode_seed": seed,
+        "observations": observations,
+        "metrics": report.runs[0].agents,
+    })
+}
+
+#[test]
+fn the_python_package_passes_gymnasium_and_pettingzoo_checks_and_replays_sds_run() {
+    let start = Instant::now();
+    let venv = venv();
+    develop(&venv);
+    let scratch = tempfile::tempdir().unwrap();
+    let data = scratch.path().join("data");
+    // A room of social players, as `sds rooms generate` fills one, for ghosts in every check.
+    let store = sds::store::Store::new(&data);
+    let agents = Agents::new(None, Default::default()).unwrap();
+    let three = sds::catalog::load("three_rooms").unwrap();
+    sds::play::generate_room(&store, "ref", &three, "social", 3, 1, &|s: &Setup| agents.controller(s)).unwrap();
+    let ghosts = store.load_room("ref").unwrap().recordings;
+    let reference = reference(&ghosts);
+    let decisions = reference["observations"].as_array().unwrap().len();
+    assert!(decisions > 100, "the learner's run is long enough to tell ({decisions} decisions)");
+    let file = scratch.path().join("reference.json");
+    std::fs::write(&file, serde_json::to_string(&reference).unwrap()).unwrap();
+    let o = Command::new(venv.join("bin/python"))
+        .arg(here().join("tests/check_env.py"))
+        .arg(&data)
+        .arg(&file)
+        // The package finds rooms under the data dir it is given; the compile cache is shared.
+        .env_remove("VIRTUAL_ENV")
+        .output()
+        .unwrap();
+    eprintln!("{}", text(&o));
+    assert!(o.status.success(), "check_env.py failed");
+    eprintln!("python env test: {:.1} s in all", start.elapsed().as_secs_f64());
+}
