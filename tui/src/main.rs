@@ -283,7 +283,7 @@ fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", sds::error_line(e.as_ref()));
             std::process::ExitCode::FAILURE
         }
     }

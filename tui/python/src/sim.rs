@@ -148,14 +148,16 @@ pub struct Sim {
     running: Option<Running>,
 }
 
-fn setup_error(e: impl std::fmt::Display) -> SimError {
-    SimError::Setup(format!("{e:#}"))
+/// A set-up error (an `anyhow` one from the `sds` library) as its one-line text.
+fn setup_error(e: impl AsRef<dyn std::error::Error + Send + Sync + 'static>) -> SimError {
+    SimError::Setup(sds::error_line(e.as_ref()))
 }
 
 impl Sim {
     /// Loads the scenario and the room, and resolves the learners; no episode runs yet.
     pub fn new(options: SimOptions) -> Result<Self, SimError> {
-        let mut loaded = sds::catalog::load(&options.scenario).map_err(|e| SimError::Argument(format!("{e:#}")))?;
+        let mut loaded =
+            sds::catalog::load(&options.scenario).map_err(|e| SimError::Argument(sds::error_line(e.as_ref())))?;
         let store = Store::new(options.data_dir.clone().unwrap_or_else(sds::store::default_data_dir));
         let room =
             if options.no_ghosts { None } else { options.room.clone().or_else(|| loaded.scenario.ghosts.clone()) };
