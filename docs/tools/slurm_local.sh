@@ -10,14 +10,15 @@
 # hold exactly its share of the plan, every episode once.
 #
 # Usage: docs/tools/slurm_local.sh     (as root; exits non-zero on any difference)
-#   SDS=path/to/sds        the binary (default target/debug/sds; it is hard-linked or copied first,
+#   SDS=path/to/sds        the binary (default $CARGO_TARGET_DIR/release/sds, the build of the README's
+#                          two commands, else target/release/sds; it is hard-linked or copied first,
 #                          so a rebuild during the run does not change it)
 #   EPISODES=48            episodes per entrant (2 entrants, 1 scenario; 4 shards)
 #   KEEP=1                 keep the work directory (it is kept anyway on failure)
 # Daemons run at nice 10 (jobs inherit it) and every task uses one CPU, so a busy machine stays usable.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
-SDS_SRC="${SDS:-$ROOT/target/debug/sds}"
+SDS_SRC="${SDS:-${CARGO_TARGET_DIR:-$ROOT/target}/release/sds}"
 EPISODES="${EPISODES:-48}"
 N=4
 W="$(mktemp -d /tmp/sds-slurm.XXXXXX)"
@@ -56,7 +57,7 @@ trap 'exit 130' INT TERM
 
 [ "$(id -u)" -eq 0 ] || die "run as root (installs packages and starts daemons)"
 [ -x "$SDS_SRC" ] || die "no sds binary at $SDS_SRC (build it, or set SDS)"
-for c in jq awk; do command -v "$c" >/dev/null || die "needs $c"; done
+for c in jq awk; do command -v "$c" >/dev/null || die "needs $c (apt-get install $c)"; done
 
 # 1. Packages.
 t=$EPOCHREALTIME
