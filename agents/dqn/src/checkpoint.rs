@@ -99,6 +99,7 @@ impl Checkpoint {
             meta.insert(key.to_string(), value);
         }
         save_safetensors(&self.net.mlp.to_tensors(), &meta)
+            .expect("a network's own tensors fill their shapes, the one thing the writer checks")
     }
 
     /// Reads a checkpoint, checking its format, feature version and network shape.

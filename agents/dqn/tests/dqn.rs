@@ -133,7 +133,7 @@ fn a_checkpoint_without_position_cells_scales_the_position() {
     let ck = checkpoint(FeatureKind::Own);
     let mut st = sds_nn::load_safetensors(&ck.to_bytes()).unwrap();
     assert!(st.metadata.remove("position_cells").is_some());
-    let old = Checkpoint::from_bytes(&sds_nn::save_safetensors(&st.tensors, &st.metadata)).unwrap();
+    let old = Checkpoint::from_bytes(&sds_nn::save_safetensors(&st.tensors, &st.metadata).unwrap()).unwrap();
     assert_eq!(old.meta.features.position_cells, 0);
     assert_eq!(old, ck);
 }
@@ -175,6 +175,6 @@ fn bad_weights_make_init_fail_naming_the_asset() {
     check_init_error(Some(vec![1, 2, 3]), 10.0, "asset `weights`: safetensors data is truncated");
     check_init_error(Some(good[..good.len() - 4].to_vec()), 10.0, "asset `weights`: safetensors data is truncated");
     check_init_error(Some(good), 1.0, "trained with grid_step 10");
-    let plain = sds_nn::save_safetensors(&[], &Default::default());
+    let plain = sds_nn::save_safetensors(&[], &Default::default()).unwrap();
     check_init_error(Some(plain), 10.0, "asset `weights`: checkpoint metadata `format`: missing");
 }

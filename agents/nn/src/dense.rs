@@ -4,7 +4,7 @@ use crate::error::NnError;
 use crate::linalg::{LinearShape, linear_backward, linear_forward};
 use crate::params::{Grads, Params};
 use crate::rng::Rng;
-use crate::safetensors::{Tensor, expect_shape, find};
+use crate::tensor_file::{Tensor, expect_shape, find};
 
 /// An elementwise activation after a dense layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -12,7 +12,7 @@ use crate::error::NnError;
 use crate::linalg::{LinearShape, linear_backward, linear_forward, sigmoid};
 use crate::params::{Grads, Params};
 use crate::rng::Rng;
-use crate::safetensors::{Tensor, expect_shape, find};
+use crate::tensor_file::{Tensor, expect_shape, find};
 
 /// One GRU layer.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,7 +5,7 @@
 //! invariant, and a general framework's kernels pick their blocking and threading at run time;
 //! build time on the project's 2-core machine matters, and a framework brings hundreds of
 //! crates; and we need only dense and GRU layers with their gradients. So this crate is a few
-//! hundred lines with three small dependencies (`libm`, `serde_json`, `thiserror`).
+//! hundred lines with four small dependencies (`libm`, `safetensors`, `serde_json`, `thiserror`).
 //!
 //! Properties the rest of the project relies on:
 //! - Determinism: every kernel sums in a fixed order, no threads, no SIMD intrinsics, no
@@ -29,7 +29,7 @@ mod linalg;
 mod loss;
 mod params;
 mod rng;
-mod safetensors;
+mod tensor_file;
 
 pub use adam::Adam;
 pub use dense::{Activation, Dense, Mlp, MlpTape};
@@ -38,4 +38,4 @@ pub use gru::{Gru, GruNet, GruNetConfig, GruNetTape, GruTape};
 pub use loss::{huber, masked_huber, masked_mse, mse};
 pub use params::{Grads, Params};
 pub use rng::Rng;
-pub use safetensors::{SafeTensors, Tensor, load_safetensors, save_safetensors};
+pub use tensor_file::{SafeTensors, Tensor, load_safetensors, save_safetensors};

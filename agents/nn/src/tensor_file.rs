@@ -1,10 +1,11 @@
-//! The safetensors format, written and read by hand: an 8-byte little-endian header length, a
-//! JSON header (`dtype`, `shape`, `data_offsets` per tensor, an optional `__metadata__` string
-//! map), then the raw little-endian data. Only `F32` tensors are supported.
+//! Model files in the safetensors format, through the `safetensors` crate (Hugging Face's reference
+//! implementation): named `F32` tensors and the `__metadata__` string map, as the networks and
+//! checkpoints of this library need them.
 
-use std::collections::BTreeMap;
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap};
 
-use serde_json::{Map, Value, json};
+use safetensors::tensor::{Dtype, SafeTensorError, TensorInfo, View};
 
 use crate::error::NnError;
 
@@ -30,7 +31,7 @@ impl Tensor {
 /// The contents of a safetensors file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SafeTensors {
-    /// The tensors, in the order of their data in the file.
+    /// The tensors, in the order of their data in the file (the crate writes them by name).
     pub tensors: Vec<Tensor>,
     /// The `__metadata__` map (empty if absent).
     pub metadata: BTreeMap<String, String>,
@@ -58,101 +59,131 @@ pub(crate) fn expect_shape(t: &Tensor, shape: &[usize]) -> Result<(), NnError> {
     }
 }
 
-/// Serialises `tensors` (unique names; data written in the given order) and `metadata`.
-/// The header is padded with spaces to a multiple of 8 bytes, as the reference writer does.
-#[must_use]
-pub fn save_safetensors(tensors: &[Tensor], metadata: &BTreeMap<String, String>) -> Vec<u8> {
-    let mut header = Map::new();
-    if !metadata.is_empty() {
-        header.insert("__metadata__".into(), json!(metadata));
+/// An `f32` tensor as the crate's writer sees it: little-endian bytes.
+struct F32View<'a>(&'a Tensor);
+
+impl View for F32View<'_> {
+    fn dtype(&self) -> Dtype {
+        Dtype::F32
     }
-    let mut offset = 0usize;
+    fn shape(&self) -> &[usize] {
+        &self.0.shape
+    }
+    fn data(&self) -> Cow<'_, [u8]> {
+        Cow::Owned(self.0.data.iter().flat_map(|v| v.to_le_bytes()).collect())
+    }
+    fn data_len(&self) -> usize {
+        self.0.data.len() * 4
+    }
+}
+
+/// Serialises `tensors` (unique names) and `metadata`. The crate orders the data by name and pads
+/// the header to a multiple of 8 bytes; a tensor whose data does not fill its shape is an error.
+pub fn save_safetensors(tensors: &[Tensor], metadata: &BTreeMap<String, String>) -> Result<Vec<u8>, NnError> {
     for t in tensors {
-        let bytes = t.data.len() * 4;
-        header.insert(
-            t.name.clone(),
-            json!({ "dtype": "F32", "shape": t.shape, "data_offsets": [offset, offset + bytes] }),
-        );
-        offset += bytes;
+        let count = t.shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
+        if count != Some(t.data.len()) {
+            return Err(bad(&t.name, format!("{} values do not fill shape {:?}", t.data.len(), t.shape)));
+        }
     }
-    let mut text = Value::Object(header).to_string().into_bytes();
+    let info: Option<HashMap<String, String>> =
+        (!metadata.is_empty()).then(|| metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect());
+    let bytes = safetensors::serialize(tensors.iter().map(|t| (t.name.as_str(), F32View(t))), info)
+        .map_err(|e| NnError::BadHeader(format!("cannot write: {e}")))?;
+    canonical_header(&bytes)
+}
+
+/// The same file with its header's keys sorted. The crate keeps the metadata in a `HashMap`, so
+/// its key order (and the file's bytes) would change from run to run; every file this project
+/// writes is byte-identical for the same inputs, so the header is written again in key order (the
+/// same length, padded with spaces to a multiple of 8 as the crate does; the data is untouched).
+fn canonical_header(bytes: &[u8]) -> Result<Vec<u8>, NnError> {
+    let broken = |why: String| NnError::BadHeader(format!("cannot write: {why}"));
+    let n = bytes.first_chunk::<8>().map(|b| u64::from_le_bytes(*b)).ok_or_else(|| broken("no header".into()))?;
+    let n = usize::try_from(n).map_err(|e| broken(e.to_string()))?;
+    let (header, data) = bytes[8..].split_at_checked(n).ok_or_else(|| broken("short header".into()))?;
+    let mut entries: BTreeMap<String, serde_json::Value> =
+        serde_json::from_slice(header).map_err(|e| broken(e.to_string()))?;
+    if let Some(meta) = entries.get_mut("__metadata__") {
+        // Sorted whatever serde_json's map type is (`preserve_order` keeps insertion order).
+        let sorted: BTreeMap<String, String> =
+            serde_json::from_value(meta.take()).map_err(|e| broken(e.to_string()))?;
+        *meta = serde_json::to_value(sorted).map_err(|e| broken(e.to_string()))?;
+    }
+    let mut text = serde_json::to_vec(&entries).map_err(|e| broken(e.to_string()))?;
     while !text.len().is_multiple_of(8) {
         text.push(b' ');
     }
-    let mut out = Vec::with_capacity(8 + text.len() + offset);
+    let mut out = Vec::with_capacity(8 + text.len() + data.len());
     out.extend_from_slice(&(text.len() as u64).to_le_bytes());
     out.extend_from_slice(&text);
-    for t in tensors {
-        for v in &t.data {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
+    out.extend_from_slice(data);
+    Ok(out)
 }
 
 fn bad(name: &str, reason: impl Into<String>) -> NnError {
     NnError::BadTensor { name: name.to_owned(), reason: reason.into() }
 }
 
-fn usize_list(name: &str, field: &str, v: Option<&Value>) -> Result<Vec<usize>, NnError> {
-    let arr = v.and_then(Value::as_array).ok_or_else(|| bad(name, format!("`{field}` is missing or not an array")))?;
-    arr.iter()
-        .map(|x| {
-            x.as_u64()
-                .and_then(|u| usize::try_from(u).ok())
-                .ok_or_else(|| bad(name, format!("`{field}` holds {x}, not a non-negative integer")))
-        })
-        .collect()
+/// The crate's error in this library's words, naming the tensor where the crate does.
+fn from_crate(e: SafeTensorError) -> NnError {
+    match e {
+        SafeTensorError::InvalidOffset(name) => bad(&name, "data_offsets do not follow the previous tensor's"),
+        SafeTensorError::InvalidTensorView(dtype, shape, len) => {
+            bad("?", format!("{len} bytes do not hold {dtype:?} values of shape {shape:?}"))
+        }
+        SafeTensorError::MetadataIncompleteBuffer => {
+            NnError::BadHeader("the tensors' data does not cover the file's data section exactly".into())
+        }
+        SafeTensorError::InvalidHeaderDeserialization(e) => {
+            NnError::BadHeader(format!("not a safetensors header: {e}"))
+        }
+        other => NnError::BadHeader(other.to_string()),
+    }
 }
 
 /// Parses safetensors bytes; every error names the tensor or the part of the file at fault.
+/// Length checks come first, so a short file says how many bytes it lacks.
 pub fn load_safetensors(bytes: &[u8]) -> Result<SafeTensors, NnError> {
     let avail = |n: usize| n as u64;
     let Some(len_bytes) = bytes.first_chunk::<8>() else {
         return Err(NnError::Truncated { what: "the header length".into(), needed: 8, available: avail(bytes.len()) });
     };
     let header_len = u64::from_le_bytes(*len_bytes);
-    let rest = &bytes[8..];
-    if header_len > avail(rest.len()) {
-        return Err(NnError::Truncated { what: "the header".into(), needed: header_len, available: avail(rest.len()) });
+    let rest = avail(bytes.len() - 8);
+    if header_len > rest {
+        return Err(NnError::Truncated { what: "the header".into(), needed: header_len, available: rest });
     }
     let header_len = usize::try_from(header_len).unwrap_or(usize::MAX);
-    let (header, data) = rest.split_at(header_len);
-    let header = std::str::from_utf8(header).map_err(|e| NnError::BadHeader(format!("not utf-8: {e}")))?;
-    let header: Value = serde_json::from_str(header).map_err(|e| NnError::BadHeader(format!("not json: {e}")))?;
-    let Value::Object(header) = header else {
-        return Err(NnError::BadHeader("the header is not a json object".into()));
-    };
-    let mut out = SafeTensors::default();
-    let mut entries = Vec::new();
-    for (name, entry) in &header {
+    let (text, data) = bytes[8..].split_at(header_len);
+    // Each entry as the crate's own `TensorInfo`, read before the crate validates the whole
+    // header, so that an error can name the tensor at fault and say how many bytes a short file lacks.
+    let raw: BTreeMap<String, serde_json::Value> = serde_json::from_slice(text).map_err(|e| match e.classify() {
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+            NnError::BadHeader(format!("not json: {e}"))
+        }
+        _ => NnError::BadHeader(format!("not a json object of tensors: {e}")),
+    })?;
+    let mut entries = Vec::with_capacity(raw.len());
+    for (name, entry) in raw {
         if name == "__metadata__" {
-            let Value::Object(m) = entry else {
-                return Err(NnError::BadHeader("`__metadata__` is not an object".into()));
-            };
-            for (k, v) in m {
-                let Value::String(s) = v else {
-                    return Err(NnError::BadHeader(format!("metadata `{k}` is not a string")));
-                };
-                out.metadata.insert(k.clone(), s.clone());
-            }
             continue;
         }
-        let Value::Object(entry) = entry else { return Err(bad(name, "the entry is not an object")) };
-        match entry.get("dtype").and_then(Value::as_str) {
-            Some("F32") => {}
-            Some(other) => return Err(bad(name, format!("dtype {other} is not supported (only F32)"))),
-            None => return Err(bad(name, "`dtype` is missing")),
+        let info: TensorInfo = serde_json::from_value(entry).map_err(|e| bad(&name, e.to_string()))?;
+        entries.push((info.data_offsets.0, name, info));
+    }
+    entries.sort_by(|a, b| (a.0, &a.1).cmp(&(b.0, &b.1)));
+    for (_, name, info) in &entries {
+        if info.dtype != Dtype::F32 {
+            return Err(bad(name, format!("dtype {:?} is not supported (only F32)", info.dtype)));
         }
-        let shape = usize_list(name, "shape", entry.get("shape"))?;
-        let offs = usize_list(name, "data_offsets", entry.get("data_offsets"))?;
-        let &[start, end] = offs.as_slice() else { return Err(bad(name, "`data_offsets` needs two numbers")) };
+        let (start, end) = info.data_offsets;
         let count =
-            shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d)).ok_or_else(|| bad(name, "shape overflows"))?;
+            info.shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d)).ok_or_else(|| bad(name, "shape overflows"))?;
         if end < start || end - start != count.saturating_mul(4) {
             return Err(bad(
                 name,
-                format!("data_offsets [{start}, {end}] do not hold {count} f32 values of shape {shape:?}"),
+                format!("data_offsets [{start}, {end}] do not hold {count} f32 values of shape {:?}", info.shape),
             ));
         }
         if end > data.len() {
@@ -162,13 +193,21 @@ pub fn load_safetensors(bytes: &[u8]) -> Result<SafeTensors, NnError> {
                 available: avail(data.len()),
             });
         }
-        entries.push((start, name.clone(), shape, end));
     }
-    entries.sort();
-    for (start, name, shape, end) in entries {
-        let data =
-            data[start..end].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4]))).collect();
-        out.tensors.push(Tensor { name, shape, data });
+    let (_, header) = safetensors::SafeTensors::read_metadata(bytes).map_err(from_crate)?;
+    let file = safetensors::SafeTensors::deserialize(bytes).map_err(from_crate)?;
+    let mut out = SafeTensors {
+        metadata: header
+            .metadata()
+            .as_ref()
+            .map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
+            .unwrap_or_default(),
+        ..SafeTensors::default()
+    };
+    for (_, name, _) in entries {
+        let view = file.tensor(&name).map_err(from_crate)?;
+        let data = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        out.tensors.push(Tensor { shape: view.shape().to_vec(), name, data });
     }
     Ok(out)
 }

@@ -254,7 +254,11 @@ fn safetensors_round_trip_is_bit_exact() {
     let net = GruNet::new(28, 20, &mut rng);
     let mut tensors = net.to_tensors();
     tensors.push(Tensor::new("odd", vec![2], vec![f32::MIN_POSITIVE, -0.0]));
-    let bytes = save_safetensors(&tensors, &meta());
+    let bytes = save_safetensors(&tensors, &meta()).unwrap();
+    // Byte-identical every time, whatever order the crate's metadata map iterates in.
+    for _ in 0..8 {
+        assert_eq!(save_safetensors(&tensors, &meta()).unwrap(), bytes);
+    }
     let header_len = usize::try_from(u64::from_le_bytes(bytes[..8].try_into().unwrap())).unwrap();
     assert_eq!(header_len % 8, 0);
     let st = load_safetensors(&bytes).unwrap();
@@ -264,11 +268,14 @@ fn safetensors_round_trip_is_bit_exact() {
             .map(|t| (t.name.clone(), t.shape.clone(), t.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>()))
             .collect::<Vec<_>>()
     };
-    assert_eq!(bits(&st.tensors), bits(&tensors));
+    // The crate writes (and so the reader returns) the tensors in name order.
+    let mut by_name = tensors.clone();
+    by_name.sort_by(|a, b| a.name.cmp(&b.name));
+    assert_eq!(bits(&st.tensors), bits(&by_name));
     assert_eq!(GruNet::from_tensors(&st.tensors).unwrap(), net);
     let mlp = Mlp::new(&[3, 5, 4], Activation::Relu, Activation::Identity, &mut rng);
     let back = Mlp::from_tensors(
-        &load_safetensors(&save_safetensors(&mlp.to_tensors(), &BTreeMap::new())).unwrap().tensors,
+        &load_safetensors(&save_safetensors(&mlp.to_tensors(), &BTreeMap::new()).unwrap()).unwrap().tensors,
         Activation::Relu,
         Activation::Identity,
     )
@@ -277,6 +284,62 @@ fn safetensors_round_trip_is_bit_exact() {
     let mut other = Mlp::new(&[3, 5, 4], Activation::Relu, Activation::Identity, &mut rng);
     other.load_tensors(&mlp.to_tensors()).unwrap();
     assert_eq!(other, mlp);
+}
+
+/// The safetensors writer this crate had before it used the `safetensors` crate, kept to prove
+/// that files it wrote (the shipped weights among them) still load: tensors in the given order,
+/// the header padded with spaces.
+fn old_writer(tensors: &[Tensor], metadata: &BTreeMap<String, String>) -> Vec<u8> {
+    let mut header = serde_json::Map::new();
+    if !metadata.is_empty() {
+        header.insert("__metadata__".into(), serde_json::json!(metadata));
+    }
+    let mut offset = 0usize;
+    for t in tensors {
+        let bytes = t.data.len() * 4;
+        header.insert(
+            t.name.clone(),
+            serde_json::json!({ "dtype": "F32", "shape": t.shape, "data_offsets": [offset, offset + bytes] }),
+        );
+        offset += bytes;
+    }
+    let mut text = serde_json::Value::Object(header).to_string().into_bytes();
+    while !text.len().is_multiple_of(8) {
+        text.push(b' ');
+    }
+    let mut out = (text.len() as u64).to_le_bytes().to_vec();
+    out.extend_from_slice(&text);
+    for t in tensors {
+        out.extend(t.data.iter().flat_map(|v| v.to_le_bytes()));
+    }
+    out
+}
+
+#[test]
+fn files_written_by_the_old_writer_still_load() {
+    let mut rng = Rng::new(21);
+    let net = GruNet::new(28, 20, &mut rng);
+    // Data in the network's own order (gru0.*, then dense.*), not by name: the old layout.
+    let old = old_writer(&net.to_tensors(), &meta());
+    let st = load_safetensors(&old).unwrap();
+    assert_eq!(st.metadata, meta());
+    assert_eq!(GruNet::from_tensors(&st.tensors).unwrap(), net);
+    // The tensors come back in the order of their data, as the old reader returned them.
+    let names: Vec<_> = st.tensors.iter().map(|t| t.name.clone()).collect();
+    let written: Vec<_> = net.to_tensors().iter().map(|t| t.name.clone()).collect();
+    assert_eq!(names, written);
+    // And the shipped DQN weights, written by the old code, load into a network.
+    let shipped =
+        std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/weights/dqn_fig5.safetensors")).unwrap();
+    let st = load_safetensors(&shipped).unwrap();
+    assert_eq!(st.metadata.get("format").map(String::as_str), Some("sds-dqn"));
+    assert!(st.tensors.iter().any(|t| t.name == "dense0.w"));
+}
+
+#[test]
+fn a_tensor_that_does_not_fill_its_shape_is_not_written() {
+    let err = save_safetensors(&[Tensor::new("w", vec![2, 3], vec![0.0; 5])], &BTreeMap::new()).unwrap_err();
+    assert_eq!(err.to_string(), "bad tensor `w`: 5 values do not fill shape [2, 3]");
 }
 
 /// A file whose header is `json` followed by `data`.
@@ -297,8 +360,8 @@ fn bad_bytes_give_each_error() {
     check_load_error(&[1, 2, 3], "truncated: the header length");
     check_load_error(&raw("{}", &[])[..9], "truncated: the header needs 2");
     check_load_error(&raw("{not json", &[]), "bad safetensors header: not json");
-    check_load_error(&raw("[1]", &[]), "not a json object");
-    check_load_error(&raw(r#"{"__metadata__":{"a":1}}"#, &[]), "metadata `a` is not a string");
+    check_load_error(&raw("[1]", &[]), "not a json object of tensors: invalid type: sequence");
+    check_load_error(&raw(r#"{"__metadata__":{"a":1}}"#, &[]), "invalid type: integer `1`, expected a string");
     check_load_error(
         &raw(r#"{"w":{"dtype":"F16","shape":[1],"data_offsets":[0,2]}}"#, &[0; 2]),
         "bad tensor `w`: dtype F16",
@@ -307,10 +370,21 @@ fn bad_bytes_give_each_error() {
         &raw(r#"{"w":{"dtype":"F32","shape":[2],"data_offsets":[0,4]}}"#, &[0; 4]),
         "bad tensor `w`: data_offsets",
     );
-    check_load_error(&raw(r#"{"w":{"dtype":"F32","shape":[-1],"data_offsets":[0,4]}}"#, &[0; 4]), "`shape` holds -1");
+    check_load_error(
+        &raw(r#"{"w":{"dtype":"F32","shape":[-1],"data_offsets":[0,4]}}"#, &[0; 4]),
+        "bad tensor `w`: invalid value: integer `-1`, expected usize",
+    );
     check_load_error(
         &raw(r#"{"w":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}}"#, &[0; 4]),
         "truncated: tensor `w` needs 8",
+    );
+    // Data that does not follow on from the tensor before it: the crate's own check, named.
+    check_load_error(
+        &raw(
+            r#"{"w":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"v":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}}"#,
+            &[0; 12],
+        ),
+        "bad tensor `v`: data_offsets do not follow",
     );
     let mlp = Mlp::new(&[3, 5, 4], Activation::Relu, Activation::Identity, &mut Rng::new(14));
     let mut ts = mlp.to_tensors();

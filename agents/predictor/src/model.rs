@@ -210,6 +210,7 @@ impl PredictorModel {
         // Plain data with finite floats always serialises.
         meta.insert("meta".to_string(), serde_json::to_string(&self.meta).unwrap_or_default());
         save_safetensors(&tensors, &meta)
+            .expect("a network's own tensors fill their shapes, the one thing the writer checks")
     }
 
     /// Reads a model written by [`PredictorModel::to_bytes`], checking versions, shapes and values.

@@ -61,7 +61,7 @@ fn tampered(meta: Option<(&str, &str, &str)>, tensor: Option<(&str, usize)>) -> 
         t.shape = vec![keep];
     }
     tensors.retain(|t| !t.data.is_empty());
-    save_safetensors(&tensors, &md)
+    save_safetensors(&tensors, &md).unwrap()
 }
 
 fn check_refused(bytes: &[u8], expected: &str) {
