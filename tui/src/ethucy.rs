@@ -4,7 +4,6 @@
 //! (pure); this module reads files, keeps the clock, trains and writes tables and models.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -216,6 +215,9 @@ pub struct TrainArgs {
     /// Pixels per metre of the import the models see.
     #[arg(long, default_value_t = BENCH_SCALE)]
     pub scale: f64,
+    /// No progress bar (it is never drawn when stderr is not a terminal).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Arguments of `sds train ethucy`: the planner's model, trained on the early part of every scene.
@@ -289,20 +291,21 @@ fn train_model(
     let mut trainer = Trainer::new(train, val, tc).with_context(|| format!("training {label}"))?;
     let (nt, nv) = trainer.sizes();
     let start = Instant::now();
+    let bar = crate::progress::status(args.epochs as u64, args.quiet);
     while !trainer.done() {
         let r = trainer.epoch();
-        eprint!(
-            "\r{label:<18} epoch {:>3}/{}  train {:.4}  val {:.4}{}  {:.1} s/epoch ({nt} + {nv} windows) ",
+        bar.set_position(r.epoch as u64);
+        bar.set_message(format!(
+            "{label:<18} epoch {:>3}/{}  train {:.4}  val {:.4}{}  {:.1} s/epoch ({nt} + {nv} windows)",
             r.epoch,
             args.epochs,
             r.train_loss,
             r.val_loss,
             if r.improved { '*' } else { ' ' },
             start.elapsed().as_secs_f64() / r.epoch as f64
-        );
-        std::io::stderr().flush().ok();
+        ));
     }
-    eprintln!();
+    bar.abandon();
     Ok(trainer.model())
 }
 

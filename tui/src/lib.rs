@@ -13,6 +13,7 @@ pub mod ethucy;
 pub mod eval_predictor;
 pub mod input;
 pub mod play;
+pub mod progress;
 pub mod run;
 pub mod serve;
 pub mod store;

@@ -44,6 +44,9 @@ pub struct DqnArgs {
     /// Seed for weights, exploration and replay sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// No progress bar (it is never drawn when stderr is not a terminal).
+    #[arg(long)]
+    pub quiet: bool,
     /// Output directory (default: `dqn-<scenario>-<variant>-s<seed>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -303,23 +306,25 @@ fn keeps_clear(rec: &Recording, starts: &[(sds_core::dynamics::Vec2, f64)], pers
         .all(|f| starts.iter().all(|&(p, r)| f.pose.position().distance(p) >= r + rec.agent.radius + personal_space))
 }
 
-/// Seeds `room` with social players one after another, each among the ghosts of the earlier ones,
-/// like `play::generate_room`, but a player who comes within the personal space of the
-/// scenario's fixed start during the first second is played again with the next seed: the
+/// Seeds `room` with `n` players of `kind` one after another, each among the ghosts of the
+/// earlier ones, like `play::generate_room`, but a player who comes within the personal space of
+/// the scenario's fixed start during the first second is played again with the next seed: the
 /// trained agent stands there at tick 0 and cannot step out of a ghost that walks over it.
-fn seed_room_clear_of_start(
+/// `sds rooms generate --clear-of-start` makes the same rooms.
+pub fn seed_room_clear_of_start(
     store: &Store,
     room: &str,
     loaded: &Loaded,
+    (kind, n): (&str, usize),
     seed: u64,
     factory: &Factory<'_>,
 ) -> Result<usize> {
     let starts = fixed_starts(loaded);
     let space = loaded.scenario.rules.personal_space;
-    let player = Loaded { scenario: crate::play::single_player(&loaded.scenario, "social"), base: loaded.base.clone() };
+    let player = Loaded { scenario: crate::play::single_player(&loaded.scenario, kind), base: loaded.base.clone() };
     let mut ghosts: Vec<Arc<Recording>> = store.load_room(room)?.recordings;
     let mut saved = 0;
-    for i in 0..crate::play::SEED_PLAYERS as u64 {
+    for i in 0..n as u64 {
         let mut kept = None;
         for attempt in 0..START_CLEAR_TRIES {
             let s = crate::run::episode_seed(seed, ghosts.len() as u64 + i + attempt * 1_000);
@@ -349,7 +354,7 @@ fn room_ghosts(
     factory: &Factory<'_>,
 ) -> Result<Vec<Arc<Recording>>> {
     if store.recording_files(room)?.is_empty() {
-        let saved = seed_room_clear_of_start(store, room, loaded, seed, factory)
+        let saved = seed_room_clear_of_start(store, room, loaded, ("social", crate::play::SEED_PLAYERS), seed, factory)
             .with_context(|| format!("seeding room `{room}` with social players"))?;
         eprintln!("room `{room}` was empty: {saved} social players joined it, clear of the start for the first second");
     }
@@ -520,19 +525,20 @@ pub fn main(args: &DqnArgs, store: &Store, factory: &Factory<'_>) -> Result<()> 
         done: false,
     };
     let title = format!("sds train dqn {} --variant {variant} --seed {}", loaded.scenario.name, args.seed);
+    let bar = crate::progress::status(episodes, args.quiet);
     for e in 0..episodes {
         let stats = trainer.train_episode()?;
         rows.push(stats);
         let (rate, mean) = window(&rows);
-        eprint!(
-            "\repisode {:>5}/{episodes}  success {:>5.1}%  mean return {:>10.2}  ε {:.3}  steps {:>5}  {:.0}s   ",
+        bar.set_position(e + 1);
+        bar.set_message(format!(
+            "episode {:>5}/{episodes}  success {:>5.1}%  mean return {:>10.2}  ε {:.3}  steps {:>5}",
             e + 1,
             100.0 * rate,
             mean,
             stats.epsilon,
             stats.steps,
-            started.elapsed().as_secs_f64()
-        );
+        ));
         let last = e + 1 == episodes;
         if last || (args.checkpoint_every > 0 && (e + 1).is_multiple_of(args.checkpoint_every)) {
             summary.episodes = e + 1;
@@ -560,7 +566,7 @@ pub fn main(args: &DqnArgs, store: &Store, factory: &Factory<'_>) -> Result<()> 
             write_outputs(&out, &trainer, &rows, &summary, &title)?;
         }
     }
-    eprintln!();
+    bar.abandon();
     println!(
         "{} episodes in {:.1}s wall ({} CPU): success rate over the last 100 episodes {:.1}%, {} successes in all",
         summary.episodes,

@@ -5,7 +5,6 @@
 //! this module only reads the rooms, keeps the clock and writes the files.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -30,6 +29,9 @@ pub struct TrainPredictorArgs {
     /// A goal (`blue-gem`, ..., `socialize`), `conditioned`, or `all` (the five per-goal models and the conditioned one).
     #[arg(long, default_value = "all")]
     pub goal: String,
+    /// No progress bar (it is never drawn when stderr is not a terminal).
+    #[arg(long)]
+    pub quiet: bool,
     /// Maximum epochs.
     #[arg(long, default_value_t = 30)]
     pub epochs: usize,
@@ -133,12 +135,14 @@ pub fn train_main(args: &TrainPredictorArgs, data_dir: &Path) -> Result<()> {
         let (nt, nv) = trainer.sizes();
         let start = Instant::now();
         let mut best = f32::INFINITY;
+        let bar = crate::progress::status(args.epochs as u64, args.quiet);
         while !trainer.done() {
             let r = trainer.epoch();
             best = best.min(r.val_loss);
             let per = start.elapsed().as_secs_f64() / r.epoch as f64;
-            eprint!(
-                "\r{:<11} epoch {:>3}/{}  train {:.4}  val {:.4}{}  best {:.4}  {:.1} s/epoch ({nt} + {nv} samples) ",
+            bar.set_position(r.epoch as u64);
+            bar.set_message(format!(
+                "{:<11} epoch {:>3}/{}  train {:.4}  val {:.4}{}  best {:.4}  {:.1} s/epoch ({nt} + {nv} samples)",
                 scope.name(),
                 r.epoch,
                 args.epochs,
@@ -147,10 +151,9 @@ pub fn train_main(args: &TrainPredictorArgs, data_dir: &Path) -> Result<()> {
                 if r.improved { '*' } else { ' ' },
                 best,
                 per
-            );
-            std::io::stderr().flush().ok();
+            ));
         }
-        eprintln!();
+        bar.abandon();
         let model = trainer.model();
         let secs = start.elapsed().as_secs_f64();
         write_model(&args.out, &model, secs)?;

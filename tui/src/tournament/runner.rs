@@ -5,12 +5,10 @@
 //! thread ran it or when, so `--jobs`, `--shard` and `--resume` change nothing in the results.
 
 use std::fs;
-use std::io::Write as _;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, mpsc};
-use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use sds_core::agent::Controller;
@@ -253,44 +251,6 @@ fn write_episode_log(
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// The progress line: episodes done, rate and time left, redrawn in place with `\r`.
-struct ProgressLine {
-    total: usize,
-    done: usize,
-    fresh: usize,
-    start: Instant,
-    last: Option<Instant>,
-    enabled: bool,
-}
-
-impl ProgressLine {
-    fn draw(&mut self, force: bool) {
-        if !self.enabled {
-            return;
-        }
-        let now = Instant::now();
-        if !force && self.last.is_some_and(|t| now - t < Duration::from_millis(100)) {
-            return;
-        }
-        self.last = Some(now);
-        let secs = (now - self.start).as_secs_f64();
-        let rate = if secs > 0.0 { self.fresh as f64 / secs } else { 0.0 };
-        let left = self.total.saturating_sub(self.done);
-        let eta = if rate > 0.0 {
-            let s = (left as f64 / rate).round() as u64;
-            format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-        } else {
-            "-".into()
-        };
-        let width = 24;
-        let filled = (width * self.done).checked_div(self.total).unwrap_or(width);
-        let bar: String = "#".repeat(filled) + &"-".repeat(width - filled);
-        let mut err = std::io::stderr().lock();
-        let _ = write!(err, "\r[{bar}] {}/{} episodes  {:.1}/min  eta {eta}  ", self.done, self.total, rate * 60.0);
-        let _ = err.flush();
-    }
-}
-
 /// Runs (this shard of) a tournament into `opts.out` and summarises the directory.
 pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &RunOptions) -> Result<RunReport> {
     let out = &opts.out;
@@ -357,15 +317,8 @@ pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &Run
         todo.truncate(limit);
     }
     let mut appender = Appender::open(&results_path, existing.good_len)?;
-    let mut progress = ProgressLine {
-        total: units.len(),
-        done: skipped,
-        fresh: 0,
-        start: Instant::now(),
-        last: None,
-        enabled: opts.progress,
-    };
-    progress.draw(true);
+    let progress = crate::progress::bar(units.len() as u64, skipped as u64, "episodes", !opts.progress);
+    let mut ran = 0;
 
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
@@ -399,9 +352,8 @@ pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &Run
             let pushed = r.and_then(|line| appender.push(&line).map_err(anyhow::Error::from));
             match pushed {
                 Ok(()) => {
-                    progress.done += 1;
-                    progress.fresh += 1;
-                    progress.draw(false);
+                    ran += 1;
+                    progress.inc(1);
                 }
                 Err(e) => {
                     stop.store(true, Ordering::Relaxed);
@@ -410,10 +362,7 @@ pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &Run
             }
         }
     });
-    progress.draw(true);
-    if opts.progress {
-        eprintln!();
-    }
+    progress.abandon();
     appender.sync()?;
     if let Some(e) = failure {
         return Err(
@@ -423,6 +372,5 @@ pub fn run(prep: &Prepared, store: &Store, factory: &SyncFactory<'_>, opts: &Run
     let all = results::read(&results_path)?;
     let summary = report::summarize(&prep.plan, &all.lines)?;
     report::write(out, &summary)?;
-    let ran = progress.fresh;
     Ok(RunReport { ran, skipped, missing: units.len() - skipped - ran, summary })
 }
