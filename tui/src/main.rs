@@ -195,6 +195,10 @@ enum RoomsCommand {
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Replay with the next seed any player who comes within personal space of the
+        /// scenario's fixed starts in the first second (the rooms `sds train dqn` seeds).
+        #[arg(long)]
+        clear_of_start: bool,
     },
 }
 
@@ -361,12 +365,18 @@ fn run() -> Result<()> {
                 }
             }
         }
-        Some(Command::Rooms { command: RoomsCommand::Generate { room, players, scenario, agent, seed } }) => {
+        Some(Command::Rooms {
+            command: RoomsCommand::Generate { room, players, scenario, agent, seed, clear_of_start },
+        }) => {
             let loaded = load(&scenario, &overrides)?;
             let agents = sds::agents::Agents::new(loaded.base.clone(), overrides.clone())?;
             let factory = |s: &sds_core::episode::Setup| agents.controller(s);
-            let saved = play::generate_room(&store, &room, &loaded, &agent, players, seed, &factory)?;
-            println!("added {} runs to room {room} in {}", saved.len(), store.root().display());
+            let saved = if clear_of_start {
+                sds::train_dqn::seed_room_clear_of_start(&store, &room, &loaded, (&agent, players), seed, &factory)?
+            } else {
+                play::generate_room(&store, &room, &loaded, &agent, players, seed, &factory)?.len()
+            };
+            println!("added {saved} runs to room {room} in {}", store.root().display());
         }
         Some(Command::Run { scenario, episodes, seed, json, room, no_ghosts, log }) => {
             sds_core::limits::check_count("--episodes", episodes, 1, MAX_RUN_EPISODES).map_err(anyhow::Error::msg)?;

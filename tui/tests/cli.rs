@@ -281,3 +281,34 @@ fn eval_ethucy_trains_and_scores_both_models_on_a_split() {
         assert!(model.features().relative && model.features().residual && model.features().history == 8);
     }
 }
+
+/// The closest any of a room's runs comes to `p` in its first `ticks` frames (recording files).
+fn closest_early_approach(room: &Path, p: (f64, f64), ticks: usize) -> f64 {
+    let mut closest = f64::INFINITY;
+    for entry in std::fs::read_dir(room).unwrap() {
+        let rec: serde_json::Value = serde_json::from_slice(&std::fs::read(entry.unwrap().path()).unwrap()).unwrap();
+        let start = rec["start_tick"].as_u64().unwrap() as usize;
+        for f in rec["frames"].as_array().unwrap().iter().take(ticks.saturating_sub(start)) {
+            let (x, y) = (f[0].as_f64().unwrap(), f[1].as_f64().unwrap());
+            closest = closest.min(((x - p.0).powi(2) + (y - p.1).powi(2)).sqrt());
+        }
+    }
+    closest
+}
+
+#[test]
+fn rooms_generated_clear_of_start_keep_out_of_the_start_for_the_first_second() {
+    // paper_fig5 starts its agent at (400, 100); a walker there at tick 0 would touch it before
+    // its first move. Two radii plus personal space: 10 + 10 + 40 px.
+    let d = tempfile::tempdir().unwrap();
+    let args = ["rooms", "generate", "--scenario", "paper_fig5", "--players", "8", "--seed", "0"];
+    let o = sds(d.path(), &[&args[..], &["--room", "plain"]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sds(d.path(), &[&args[..], &["--room", "clear", "--clear-of-start"]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("added 8 runs"), "{}", text(&o));
+    let rooms = d.path().join("rooms");
+    // Without the flag, this seed puts a walker inside the start's personal space early on.
+    assert!(closest_early_approach(&rooms.join("plain"), (400.0, 100.0), 60) < 60.0);
+    assert!(closest_early_approach(&rooms.join("clear"), (400.0, 100.0), 60) >= 60.0);
+}

@@ -193,7 +193,12 @@ fn main() {
     let predictor = std::env::args().nth(2).unwrap_or_else(|| "cv".into());
     // `PRESET=faithful` times the paper's MPC; the default is rrt-mpc's own (`social`).
     let preset = std::env::var("PRESET").unwrap_or_else(|_| "social".into());
-    let params = vec![("predictor".to_owned(), predictor.clone()), ("preset".to_owned(), preset)];
+    let mut params = vec![("predictor".to_owned(), predictor.clone()), ("preset".to_owned(), preset)];
+    // `PARAMS="rrt_per_tick=150,horizon=8"` sets any other rrt-mpc parameter (docs/DESIGN.md).
+    for pair in std::env::var("PARAMS").unwrap_or_default().split(',').filter(|p| !p.is_empty()) {
+        let (k, v) = pair.split_once('=').expect("PARAMS is key=value,key=value");
+        params.push((k.trim().to_owned(), v.trim().to_owned()));
+    }
     let assets: Vec<(String, Vec<u8>)> =
         std::env::args().skip(3).map(|path| (path.clone(), std::fs::read(&path).unwrap())).collect();
     println!("rrt-mpc ({predictor}), 11 others, {ticks} ticks after a {WARMUP}-tick warm-up");

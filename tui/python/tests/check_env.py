@@ -115,6 +115,32 @@ def expert_actions_replay_sds_run_bit_for_bit():
 
 
 @check
+def metrics_every_step_reports_the_run_so_far_and_ends_on_the_final_row():
+    ref = REFERENCE
+    env = sds_env.make(ref["scenario"], data_dir=DATA, room="ref", agent=ref["agent"], seed=ref["seed"],
+                       expert=True, metrics_every_step=True)
+    env.reset()
+    times, last = [], None
+    while True:
+        _, _, te, tr, info = env.step(env.expert_action())
+        times.append(info["metrics"]["time"])
+        last = info
+        if te or tr:
+            break
+    # Each step's row is the run so far: the clock moves on every decision, and the final step
+    # holds the row `sds run` reports.
+    assert all(b > a for a, b in zip(times, times[1:])), times[:10]
+    theirs = dict(next(r for r in ref["metrics"] if r["agent"] == ref["agent"]))
+    row = dict(last["metrics"])
+    assert row.pop("kind") == "python" and theirs.pop("kind") == ref["kind"]
+    assert row == theirs and last["outcome"] == theirs["outcome"]
+    quiet = sds_env.make(ref["scenario"], data_dir=DATA, room="ref", agent=ref["agent"], seed=ref["seed"])
+    quiet.reset()
+    _, _, te, tr, info = quiet.step(quiet.action_space.sample())
+    assert te or tr or info == {}, info
+
+
+@check
 def a_saved_python_run_becomes_a_ghost():
     with tempfile.TemporaryDirectory() as d:
         env = sds_env.make("three_rooms", data_dir=d, no_ghosts=True)

@@ -143,7 +143,9 @@ class SdsEnv(_Rendering, gymnasium.Env):
     `reward` ("eq22" or "social"), `goal_reward` (eq. 22's M; default the decision budget),
     `contact_penalty` and `personal_space_penalty` (the social reward's terms), `cell` (px of the
     unicycle's revisit cells), `expert` (keep the scenario's controller for the learner, see
-    `expert_action`), `render_mode` ("ansi", "rgb_array" or None), `render_scale`, `ansi_size`.
+    `expert_action`), `render_mode` ("ansi", "rgb_array" or None), `render_scale`, `ansi_size`,
+    `metrics_every_step` (every step's `info["metrics"]` is the learner's row so far, as the final
+    step's is; off by default because it costs a JSON round trip per step).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 60}
@@ -158,9 +160,11 @@ class SdsEnv(_Rendering, gymnasium.Env):
         render_mode: Optional[str] = None,
         render_scale: float = 1.0,
         ansi_size: tuple = (100, 36),
+        metrics_every_step: bool = False,
         **kw,
     ):
         _check_render_mode(render_mode)
+        self.metrics_every_step = bool(metrics_every_step)
         self._sim = _sim(scenario, [agent] if agent is not None else None, dict(kw, room=room, render_mode=render_mode))
         self.render_mode = render_mode
         self.render_scale = float(render_scale)
@@ -193,6 +197,8 @@ class SdsEnv(_Rendering, gymnasium.Env):
             rows = self.metrics()
             mine = next(r for r in rows if r["agent"] == self.agent)
             info = {"metrics": mine, "episode_metrics": rows, "outcome": mine["outcome"]}
+        elif self.metrics_every_step:
+            info = {"metrics": next(r for r in self.metrics() if r["agent"] == self.agent)}
         else:
             info = {}
         return obs, reward, terminated, truncated, info
@@ -224,9 +230,11 @@ class SdsParallelEnv(_Rendering, ParallelEnv):
         render_mode: Optional[str] = None,
         render_scale: float = 1.0,
         ansi_size: tuple = (100, 36),
+        metrics_every_step: bool = False,
         **kw,
     ):
         _check_render_mode(render_mode)
+        self.metrics_every_step = bool(metrics_every_step)
         if isinstance(agents, str):
             raise TypeError("agents is a list of agent names")
         # "*" asks the simulation for every agent of the scenario.
@@ -293,6 +301,10 @@ class SdsParallelEnv(_Rendering, ParallelEnv):
                 mine = next(row for row in rows if row["agent"] == a)
                 infos[a] = {"metrics": mine, "outcome": mine["outcome"]}
                 ended.append(a)
+            elif self.metrics_every_step:
+                if rows is None:
+                    rows = self.metrics()
+                infos[a] = {"metrics": next(row for row in rows if row["agent"] == a)}
         self.agents = [a for a in self.agents if a not in ended]
         return obs, rewards, terms, truncs, infos
 
