@@ -232,6 +232,25 @@ impl Episode {
         agent.fault = Some(fault);
     }
 
+    /// Ends a live agent's run at the current tick with `outcome`, as the world ends runs itself:
+    /// the outcome and end tick are set, a `Finished` event is logged and the body leaves the
+    /// world. A player who quits or leaves mid-run ends with [`Outcome::Timeout`], so the run is
+    /// recorded and replays as a ghost. Returns false, changing nothing, when that run had
+    /// already ended or there is no such slot.
+    pub fn end_run(&mut self, slot: usize, outcome: Outcome) -> bool {
+        let tick = self.world.tick;
+        let Some(agent) = self.world.live.get_mut(slot) else { return false };
+        if agent.outcome.is_some() {
+            return false;
+        }
+        agent.outcome = Some(outcome);
+        agent.end_tick = Some(tick);
+        let id = agent.id;
+        self.events.push(Event::Finished { tick, agent: id, outcome });
+        self.world.remove_body(id, &self.config.rules);
+        true
+    }
+
     /// Asks every controller that [`World::awaits_decision`] for its action and steps the world
     /// once; a grid agent in the middle of a move is not asked (one decision per move).
     ///

@@ -311,6 +311,21 @@ pub fn advance_tick(
 }
 
 impl World {
+    /// Takes a body out of the world now (a run that ended between ticks), keeping the grid
+    /// invariant: the broad-phase grid holds exactly the bodies present, so observations made
+    /// before the next step already see it gone.
+    pub fn remove_body(&mut self, id: u32, rules: &GoalRules) {
+        let Some(body) = self.bodies.get_mut(id as usize) else { return };
+        if !body.present {
+            return;
+        }
+        body.present = false;
+        let cell = (4.0 * self.max_radius).max(rules.personal_space);
+        let present = self.bodies.iter().filter(|b| b.present).map(|b| (b.id, b.pose.position()));
+        self.grid.rebuild(self.map.width, self.map.height, cell, present);
+        self.grid_tick = Some(self.tick);
+    }
+
     /// Builds a world from already placed live bodies and ghost recordings.
     pub fn new(map: Arc<Map>, live: Vec<(LiveAgent, Body)>, ghosts: Vec<Arc<Recording>>) -> Self {
         let mut bodies = Vec::with_capacity(live.len() + ghosts.len());

@@ -358,9 +358,7 @@ impl App {
                 if running && self.mode == Mode::Play {
                     if let Some(slot) = self.human {
                         // Leaving mid-run still records the run: the next player meets it as a ghost.
-                        let agent = &mut self.episode.world.live[slot];
-                        agent.outcome = Some(Outcome::Timeout);
-                        agent.end_tick = Some(self.episode.world.tick);
+                        self.episode.end_run(slot, Outcome::Timeout);
                     }
                     self.end();
                 }

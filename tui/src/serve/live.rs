@@ -375,13 +375,9 @@ impl<'a> Room<'a> {
 
     /// Ends the runs of players who left.
     fn end_left(&mut self) {
-        let tick = self.tick();
         for (slot, p) in self.players.iter().enumerate() {
-            let agent = &mut self.episode.world.live[slot];
-            if p.left.is_some() && agent.outcome.is_none() {
-                agent.outcome = Some(Outcome::Timeout);
-                agent.end_tick = Some(tick);
-                self.episode.world.bodies[agent.id as usize].present = false;
+            if p.left.is_some() {
+                self.episode.end_run(slot, Outcome::Timeout);
             }
         }
     }
@@ -516,11 +512,8 @@ impl<'a> Room<'a> {
         let tick = self.tick();
         let round = self.round();
         for (slot, p) in self.players.iter().enumerate() {
-            let agent = &mut self.episode.world.live[slot];
-            if agent.outcome.is_none() && tick >= p.joined + round {
-                agent.outcome = Some(Outcome::Timeout);
-                agent.end_tick = Some(tick);
-                self.episode.world.bodies[agent.id as usize].present = false;
+            if tick >= p.joined + round {
+                self.episode.end_run(slot, Outcome::Timeout);
             }
         }
     }
