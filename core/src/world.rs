@@ -326,6 +326,42 @@ impl World {
         self.grid_tick = Some(self.tick);
     }
 
+    /// Every ghost at its recorded pose of `tick`, with the action that brought it there (the
+    /// others' velocities in observations and on screen come from it), or absent outside its run.
+    fn place_ghosts(&mut self, tick: u64) {
+        for body in self.bodies.iter_mut() {
+            if let Role::Ghost { track } = body.role {
+                let rec = &self.ghosts[track];
+                match rec.frame_at(tick) {
+                    Some(f) => {
+                        body.pose = f.pose;
+                        body.present = true;
+                        body.last_action =
+                            tick.checked_sub(rec.start_tick + 1).and_then(|k| rec.frames[k as usize].action);
+                    }
+                    None => body.present = false,
+                }
+            }
+        }
+    }
+
+    /// Moves a world of ghosts only (a replay) to `tick`, as stepping there would have left it:
+    /// every ghost at its pose of that tick with its last action, the grid rebuilt. Live agents
+    /// cannot be sought (their future is not recorded), so a world with any is left unchanged
+    /// and this returns false.
+    pub fn seek(&mut self, tick: u64, rules: &GoalRules) -> bool {
+        if !self.live.is_empty() {
+            return false;
+        }
+        self.tick = tick;
+        self.place_ghosts(tick);
+        let cell = (4.0 * self.max_radius).max(rules.personal_space);
+        let present = self.bodies.iter().filter(|b| b.present).map(|b| (b.id, b.pose.position()));
+        self.grid.rebuild(self.map.width, self.map.height, cell, present);
+        self.grid_tick = Some(tick);
+        true
+    }
+
     /// Builds a world from already placed live bodies and ghost recordings.
     pub fn new(map: Arc<Map>, live: Vec<(LiveAgent, Body)>, ghosts: Vec<Arc<Recording>>) -> Self {
         let mut bodies = Vec::with_capacity(live.len() + ghosts.len());
@@ -548,19 +584,7 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
 
     // 2. Ghosts move to their recorded poses for the next tick.
     let next = tick + 1;
-    for body in world.bodies.iter_mut() {
-        if let Role::Ghost { track } = body.role {
-            let rec = &world.ghosts[track];
-            match rec.frame_at(next) {
-                Some(f) => {
-                    body.pose = f.pose;
-                    body.present = true;
-                    body.last_action = next.checked_sub(rec.start_tick + 1).and_then(|k| rec.frames[k as usize].action);
-                }
-                None => body.present = false,
-            }
-        }
-    }
+    world.place_ghosts(next);
     world.tick = next;
 
     // 3. Contacts, distances and goals, on the positions at the new tick.

@@ -10,7 +10,6 @@ use sds_core::dynamics::Vec2;
 use sds_core::episode::Episode;
 use sds_core::metrics::AgentMetrics;
 use sds_core::recording::Recording;
-use sds_core::world::Role;
 
 use crate::agentlog::LogPane;
 
@@ -269,20 +268,9 @@ impl App {
 
     /// Moves a replay to tick `target` (ghost poses are a function of the tick).
     fn seek_to(&mut self, target: u64) {
-        let world = &mut self.episode.world;
-        world.tick = target.min(self.replay_end);
-        for body in world.bodies.iter_mut() {
-            if let Role::Ghost { track } = body.role {
-                let rec = &world.ghosts[track];
-                match rec.frame_at(world.tick) {
-                    Some(f) => {
-                        body.pose = f.pose;
-                        body.present = true;
-                    }
-                    None => body.present = false,
-                }
-            }
-        }
+        // A replay's world holds ghosts only, which the core can place at any tick.
+        let rules = self.episode.config.rules;
+        self.episode.world.seek(target.min(self.replay_end), &rules);
         for t in self.trails.iter_mut() {
             t.clear();
         }

@@ -1,0 +1,94 @@
+//! `World::seek`: a replay moved to any tick is the world that stepping there would have left,
+//! ghosts' poses, presence and last actions included; a world with live agents is not moved.
+
+use std::sync::Arc;
+
+use proptest::prelude::*;
+use sds_core::agent::ActOutput;
+use sds_core::dynamics::Action;
+use sds_core::episode::Episode;
+use sds_core::recording::Recording;
+use sds_core::scenario::{Scenario, parse_scenario};
+
+const SCENARIO: &str = r#"
+name = "seek"
+time_limit = 100.0
+[map]
+name = "m"
+width = 600
+height = 600
+walls = []
+[[agents]]
+name = "a"
+kind = "walker"
+goal = "point"
+target = [590, 300]
+spawn = { at = [100, 300] }
+[[agents]]
+name = "b"
+kind = "walker"
+goal = "point"
+target = [300, 590]
+spawn = { at = [300, 100] }
+"#;
+
+fn scenario() -> Scenario {
+    parse_scenario(SCENARIO, "seek.toml", &|_| None).expect("the test scenario parses")
+}
+
+/// Two walkers' recordings: `a` walks and turns for 200 ticks, `b` stops after 120.
+fn recordings() -> Vec<Arc<Recording>> {
+    let mut ep = Episode::new(&scenario(), &[], 3).expect("both walkers spawn");
+    for t in 0..200u32 {
+        let a = Action::Unicycle { v_p: 1.5, v_r: if t % 50 < 25 { 1.0 } else { -1.0 } };
+        let b = (t < 120).then(|| Ok(ActOutput::action(Action::Unicycle { v_p: 1.0, v_r: 0.5 })));
+        ep.step_with(&[Some(Ok(ActOutput::action(a))), b]);
+    }
+    ep.result().recordings.into_iter().map(Arc::new).collect()
+}
+
+/// A replay world: no live agents, the recordings as ghosts.
+fn replay(recs: &[Arc<Recording>]) -> Episode {
+    let s = Scenario { agents: Vec::new(), time_limit: 400, ..scenario() };
+    Episode::new(&s, recs, 0).expect("a replay has nobody to spawn")
+}
+
+/// What anyone can see of the bodies: an absent body's pose is nobody's business.
+fn state(ep: &Episode) -> Vec<String> {
+    ep.world
+        .bodies
+        .iter()
+        .map(|b| match b.present {
+            true => format!("{} at {:?} after {:?}", b.id, b.pose, b.last_action),
+            false => format!("{} absent", b.id),
+        })
+        .collect()
+}
+
+proptest! {
+    #[test]
+    fn seeking_is_stepping(target in 0u64..260, from in 0u64..260) {
+        let recs = recordings();
+        let mut stepped = replay(&recs);
+        for _ in 0..target {
+            stepped.step_with(&[]);
+        }
+        let mut sought = replay(&recs);
+        for _ in 0..from {
+            sought.step_with(&[]);
+        }
+        let rules = sought.config.rules;
+        prop_assert!(sought.world.seek(target, &rules));
+        prop_assert_eq!(sought.world.tick, target);
+        prop_assert_eq!(state(&sought), state(&stepped));
+    }
+}
+
+#[test]
+fn a_world_with_live_agents_is_not_sought() {
+    let mut ep = Episode::new(&scenario(), &recordings(), 1).expect("both walkers spawn");
+    let before = state(&ep);
+    let rules = ep.config.rules;
+    assert!(!ep.world.seek(50, &rules));
+    assert_eq!((ep.world.tick, state(&ep)), (0, before));
+}
