@@ -320,10 +320,44 @@ impl World {
             return;
         }
         body.present = false;
+        self.rebuild_grid(rules);
+    }
+
+    /// The broad-phase grid of the bodies present now, with the cell size a step uses.
+    fn rebuild_grid(&mut self, rules: &GoalRules) {
         let cell = (4.0 * self.max_radius).max(rules.personal_space);
         let present = self.bodies.iter().filter(|b| b.present).map(|b| (b.id, b.pose.position()));
         self.grid.rebuild(self.map.width, self.map.height, cell, present);
         self.grid_tick = Some(self.tick);
+    }
+
+    /// A world at `tick` made of runs already under way and a (new) set of ghosts: what a live room
+    /// needs when players join or leave and its ghosts change. Each carried agent keeps its whole
+    /// state (frames, stats, goal progress), renumbered to its new slot; every ghost is placed at
+    /// `tick` as a step would place it, and the grid is rebuilt, so the first observations are
+    /// those of a world that had always been so. Contact lists hold body ids of the old world:
+    /// the caller maps them, since only it knows which old body is which new one.
+    pub fn resume(
+        map: Arc<Map>,
+        carried: Vec<(LiveAgent, Body)>,
+        ghosts: Vec<Arc<Recording>>,
+        tick: u64,
+        rules: &GoalRules,
+    ) -> Self {
+        let saved = carried.clone();
+        let mut world = World::new(map, carried, ghosts);
+        // `new` starts every agent afresh: put back what the runs have done so far.
+        for (slot, (mut agent, mut body)) in saved.into_iter().enumerate() {
+            agent.id = slot as u32;
+            body.id = slot as u32;
+            body.role = Role::Live { slot };
+            world.bodies[slot] = body;
+            world.live[slot] = agent;
+        }
+        world.tick = tick;
+        world.place_ghosts(tick);
+        world.rebuild_grid(rules);
+        world
     }
 
     /// Every ghost at its recorded pose of `tick`, with the action that brought it there (the
@@ -355,10 +389,7 @@ impl World {
         }
         self.tick = tick;
         self.place_ghosts(tick);
-        let cell = (4.0 * self.max_radius).max(rules.personal_space);
-        let present = self.bodies.iter().filter(|b| b.present).map(|b| (b.id, b.pose.position()));
-        self.grid.rebuild(self.map.width, self.map.height, cell, present);
-        self.grid_tick = Some(tick);
+        self.rebuild_grid(rules);
         true
     }
 

@@ -1,5 +1,6 @@
-//! `World::seek`: a replay moved to any tick is the world that stepping there would have left,
-//! ghosts' poses, presence and last actions included; a world with live agents is not moved.
+//! `World::seek` and `World::resume`: a replay moved to any tick is the world that stepping there
+//! would have left, ghosts' poses, presence and last actions included (a world with live agents
+//! is not moved); a world resumed from runs under way keeps them as they were, renumbered.
 
 use std::sync::Arc;
 
@@ -91,4 +92,39 @@ fn a_world_with_live_agents_is_not_sought() {
     let rules = ep.config.rules;
     assert!(!ep.world.seek(50, &rules));
     assert_eq!((ep.world.tick, state(&ep)), (0, before));
+}
+
+#[test]
+fn a_resumed_world_keeps_its_runs_and_places_its_ghosts() {
+    let recs = recordings();
+    // Two walkers 60 ticks into their runs among the recordings' ghosts.
+    let mut ep = Episode::new(&scenario(), &recs, 5).expect("both walkers spawn");
+    let go = || Some(Ok(ActOutput::action(Action::Unicycle { v_p: 1.0, v_r: 0.2 })));
+    for _ in 0..60 {
+        ep.step_with(&[go(), go()]);
+    }
+    // The room keeps the second walker only, and the ghosts change to the first recording alone.
+    let carried = vec![(ep.world.live[1].clone(), ep.world.bodies[1].clone())];
+    let rules = ep.config.rules;
+    let world =
+        sds_core::world::World::resume(Arc::clone(&ep.world.map), carried, vec![Arc::clone(&recs[0])], 60, &rules);
+    assert_eq!(world.tick, 60);
+    let (agent, body) = (&world.live[0], &world.bodies[0]);
+    assert_eq!((agent.id, body.id), (0, 0));
+    assert_eq!(agent.name, ep.world.live[1].name);
+    assert_eq!(agent.frames, ep.world.live[1].frames, "the run so far is kept");
+    assert_eq!(agent.stats.ticks, ep.world.live[1].stats.ticks);
+    assert_eq!(body.pose, ep.world.bodies[1].pose);
+    // The ghost stands where the same recording's ghost stands in the old world, last action too.
+    let old_ghost =
+        ep.world.bodies.iter().find(|b| matches!(b.role, sds_core::world::Role::Ghost { track: 0 })).unwrap();
+    let new_ghost = &world.bodies[1];
+    assert_eq!(
+        (new_ghost.pose, new_ghost.present, new_ghost.last_action),
+        (old_ghost.pose, old_ghost.present, old_ghost.last_action)
+    );
+    // Observations come through the rebuilt grid: the walker sees exactly that ghost.
+    let seen = world.observe(0, &ep.config, Vec::new());
+    assert_eq!(seen.others.iter().map(|o| o.id).collect::<Vec<_>>(), vec![1]);
+    assert_eq!(seen.others[0].pose, old_ghost.pose);
 }

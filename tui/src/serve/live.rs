@@ -26,7 +26,7 @@ use sds_core::metrics::{self, AgentMetrics};
 use sds_core::recording::{Frame, RecordedAgent, Recording};
 use sds_core::rng::derive_seed;
 use sds_core::scenario::Scenario;
-use sds_core::world::{Body, LiveAgent, Role, World};
+use sds_core::world::{Body, LiveAgent, World};
 
 use super::saver::{Saved, Saver, keep_unfinished};
 use crate::catalog::Loaded;
@@ -212,25 +212,6 @@ pub fn start(
         }
     })?;
     Ok((room, thread))
-}
-
-/// Moves ghost bodies to their recorded poses at `tick`, as `step` would have.
-fn place_ghosts(world: &mut World) {
-    let tick = world.tick;
-    for body in world.bodies.iter_mut() {
-        if let Role::Ghost { track } = body.role {
-            let rec = &world.ghosts[track];
-            match rec.frame_at(tick) {
-                Some(f) => {
-                    body.pose = f.pose;
-                    body.present = true;
-                    body.last_action =
-                        tick.checked_sub(rec.start_tick + 1).and_then(|k| rec.frames.get(k as usize)?.action);
-                }
-                None => body.present = false,
-            }
-        }
-    }
 }
 
 impl<'a> Room<'a> {
@@ -479,18 +460,14 @@ impl<'a> Room<'a> {
             new_controllers.push(controller);
             new_players.push(player);
         }
-        let saved_state: Vec<(LiveAgent, Body)> = live.clone();
-        let mut world = World::new(Arc::clone(&old.map), live, ghosts.iter().map(|(_, g)| Arc::clone(g)).collect());
-        // World::new starts every agent afresh: put back what the running players have done.
-        for (slot, (mut agent, mut body)) in saved_state.into_iter().enumerate() {
-            agent.id = slot as u32;
-            body.id = slot as u32;
-            body.role = Role::Live { slot };
-            world.bodies[slot] = body;
-            world.live[slot] = agent;
-        }
-        world.tick = tick;
-        place_ghosts(&mut world);
+        let rules = self.episode.config.rules;
+        let world = World::resume(
+            Arc::clone(&old.map),
+            live,
+            ghosts.iter().map(|(_, g)| Arc::clone(g)).collect(),
+            tick,
+            &rules,
+        );
         for (slot, s) in new_setups.iter_mut().enumerate() {
             s.config.id = slot as u32;
         }
