@@ -1,18 +1,21 @@
-//! `World::seek` and `World::resume`: a replay moved to any tick is the world that stepping there
-//! would have left, ghosts' poses, presence and last actions included (a world with live agents
-//! is not moved); a world resumed from runs under way keeps them as they were, renumbered.
+//! How runs end and worlds move outside a step: `Episode::end_run` (a player who quits or leaves
+//! ends like any run, with a `Finished` event, gone from the others' observations at once),
+//! `World::seek` (a replay moved to any tick is the world stepping there would have left, ghosts'
+//! poses, presence and last actions included; a world with live agents is not moved) and
+//! `World::resume` (a world rebuilt round runs under way keeps them as they were, renumbered).
 
 use std::sync::Arc;
 
 use proptest::prelude::*;
-use sds_core::agent::ActOutput;
+use sds_core::agent::{ActOutput, Outcome};
 use sds_core::dynamics::Action;
 use sds_core::episode::Episode;
 use sds_core::recording::Recording;
 use sds_core::scenario::{Scenario, parse_scenario};
+use sds_core::world::{Answer, Event};
 
 const SCENARIO: &str = r#"
-name = "seek"
+name = "lifecycle"
 time_limit = 100.0
 [map]
 name = "m"
@@ -34,7 +37,7 @@ spawn = { at = [300, 100] }
 "#;
 
 fn scenario() -> Scenario {
-    parse_scenario(SCENARIO, "seek.toml", &|_| None).expect("the test scenario parses")
+    parse_scenario(SCENARIO, "lifecycle.toml", &|_| None).expect("the test scenario parses")
 }
 
 /// Two walkers' recordings: `a` walks and turns for 200 ticks, `b` stops after 120.
@@ -127,4 +130,45 @@ fn a_resumed_world_keeps_its_runs_and_places_its_ghosts() {
     let seen = world.observe(0, &ep.config, Vec::new());
     assert_eq!(seen.others.iter().map(|o| o.id).collect::<Vec<_>>(), vec![1]);
     assert_eq!(seen.others[0].pose, old_ghost.pose);
+}
+
+fn forward() -> Answer {
+    Some(Ok(ActOutput::action(Action::Unicycle { v_p: 1.0, v_r: 0.0 })))
+}
+
+#[test]
+fn a_run_ended_between_ticks_finishes_like_any_other() {
+    let mut ep = Episode::new(&scenario(), &[], 7).expect("both walkers spawn");
+    for _ in 0..30 {
+        ep.step_with(&[forward(), forward()]);
+    }
+    let tick = ep.world.tick;
+    let seen_before = ep.world.observe(1, &ep.config, Vec::new()).others.len();
+    assert_eq!(seen_before, 1, "b sees a before a leaves");
+
+    assert!(ep.end_run(0, Outcome::Timeout));
+    let a = &ep.world.live[0];
+    assert_eq!((a.outcome, a.end_tick), (Some(Outcome::Timeout), Some(tick)));
+    assert!(!ep.world.bodies[a.id as usize].present);
+    assert!(matches!(
+        ep.events.last(),
+        Some(Event::Finished { tick: t, agent: 0, outcome: Outcome::Timeout }) if *t == tick
+    ));
+    // The others' very next observation no longer has it: the grid was rebuilt.
+    assert!(ep.world.observe(1, &ep.config, Vec::new()).others.is_empty());
+
+    // Ending it again, or a slot that does not exist, changes nothing.
+    let events = ep.events.len();
+    assert!(!ep.end_run(0, Outcome::Success));
+    assert!(!ep.end_run(9, Outcome::Timeout));
+    assert_eq!(ep.events.len(), events);
+    assert_eq!(ep.world.live[0].outcome, Some(Outcome::Timeout));
+
+    // The world goes on for the others, and the ended run is recorded as it stood.
+    ep.step_with(&[None, forward()]);
+    assert_eq!(ep.world.tick, tick + 1);
+    assert!(ep.world.live[1].outcome.is_none());
+    let rec = &ep.result().recordings[0];
+    assert_eq!(rec.outcome, Outcome::Timeout);
+    assert_eq!(rec.frames.len() as u64, tick + 1);
 }
