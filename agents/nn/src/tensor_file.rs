@@ -129,9 +129,6 @@ fn bad(name: &str, reason: impl Into<String>) -> NnError {
 fn from_crate(e: SafeTensorError) -> NnError {
     match e {
         SafeTensorError::InvalidOffset(name) => bad(&name, "data_offsets do not follow the previous tensor's"),
-        SafeTensorError::InvalidTensorView(dtype, shape, len) => {
-            bad("?", format!("{len} bytes do not hold {dtype:?} values of shape {shape:?}"))
-        }
         SafeTensorError::MetadataIncompleteBuffer => {
             NnError::BadHeader("the tensors' data does not cover the file's data section exactly".into())
         }
