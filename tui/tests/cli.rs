@@ -312,3 +312,44 @@ fn rooms_generated_clear_of_start_keep_out_of_the_start_for_the_first_second() {
     assert!(closest_early_approach(&rooms.join("plain"), (400.0, 100.0), 60) < 60.0);
     assert!(closest_early_approach(&rooms.join("clear"), (400.0, 100.0), 60) >= 60.0);
 }
+
+/// What clap parses reaches the libraries' checks unchanged: every refused flag names itself
+/// (these were unit tests on the parsers before clap moved into the binary).
+#[test]
+fn flags_are_parsed_into_the_library_checks_and_refused_by_name() {
+    let d = tempfile::tempdir().unwrap();
+    let cases: [(&[&str], &str); 20] = [
+        (&["serve", "--max-sessions", "0"], "--max-sessions: must be between 1 and 10000, got 0"),
+        (&["serve", "--idle-timeout", "0"], "--idle-timeout: must be a finite number in [1, 86400], got 0"),
+        (&["serve", "--fps", "0"], "--fps: must be a finite number in [1, 120], got 0"),
+        (&["serve", "--input-rate", "0"], "--input-rate: must be a finite number in [1, 10000], got 0"),
+        (&["serve", "--idle-timeout", "nan"], "--idle-timeout: must be a finite number in [1, 86400], got NaN"),
+        (&["serve", "--max-per-address", "100"], "--max-per-address: must be between 1 and 64, got 100"),
+        (&["serve", "--login-grace-time", "0"], "--login-grace-time: must be a finite number in [1, 600], got 0"),
+        (&["serve", "--max-unauthenticated", "0"], "--max-unauthenticated: must be between 1 and 10000, got 0"),
+        (&["tournament"], "required"),
+        (&["tournament", "x.toml", "--shard", "3/3"], "--shard"),
+        (&["tournament", "merge"], "required"),
+        (&["train", "dqn", "paper_fig5", "--lr=0"], "--lr must be a positive number"),
+        (&["train", "dqn", "paper_fig5", "--lr-decay=1.5"], "--lr-decay must lie in (0, 1]"),
+        (&["train", "dqn", "paper_fig5", "--gamma=2"], "--gamma must lie in [0, 1]"),
+        (&["train", "dqn", "paper_fig5", "--epsilon-decay=0"], "--epsilon-decay must lie in (0, 1]"),
+        (&["train", "dqn", "paper_fig5", "--contact-penalty=NaN"], "--contact-penalty must be a number"),
+        (&["train", "dqn", "paper_fig5", "--loss=l1"], "--loss must be `mse` or `huber`"),
+        (
+            &["train", "dqn", "paper_fig5", "--variant", "fast"],
+            "unknown variant `fast`: use faithful, improved or rich",
+        ),
+        (&["agent", "new", "x", "--lang", "go"], "unknown language `go`: use rust or python"),
+        (&["play", "--goal", "gold"], "unknown goal `gold`"),
+    ];
+    for (args, want) in cases {
+        let o = sds(d.path(), args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let t = text(&o);
+        assert!(t.contains(want), "{args:?}: want {want:?} in:\n{t}");
+        assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+    }
+    // Nothing was trained or written on the way to those errors.
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
+}

@@ -284,8 +284,9 @@ fn a_generated_corpus_never_panics_and_what_is_refused_exits_non_zero() {
     for (name, text) in &cases {
         // In-process first: no panic, and anything accepted is inside the documented ranges.
         let path = dir.join("generated.toml");
-        let parsed =
-            std::panic::catch_unwind(|| sds::catalog::parse_text(text, &path.display().to_string(), Some(dir.clone())));
+        let parsed = std::panic::catch_unwind(|| {
+            sds_run::catalog::parse_text(text, &path.display().to_string(), Some(dir.clone()))
+        });
         let parsed = parsed.unwrap_or_else(|_| panic!("{name}: the parser panicked"));
         match parsed {
             Ok(s) => {

@@ -6,12 +6,12 @@ use std::path::Path;
 use std::time::Duration;
 
 use russh::keys::{Algorithm, PrivateKey};
-use sds::serve::bench::{self, ServerProcess};
-use sds::serve::client::{Client, ClientError, Connect, connect};
-use sds::store::Store;
 use sds_core::agent::Controller;
 use sds_core::episode::{Episode, run_episode};
 use sds_core::testing::Wander;
+use sds_run::store::Store;
+use sds_serve::bench::{self, ServerProcess};
+use sds_serve::client::{Client, ClientError, Connect, connect};
 
 const T: Duration = Duration::from_secs(60);
 
@@ -22,7 +22,7 @@ fn exe() -> &'static Path {
 /// A data directory whose room already holds one run, so the server need not seed it.
 fn data_dir() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    let mut s = sds::catalog::load("three_rooms").unwrap().scenario;
+    let mut s = sds_run::catalog::load("three_rooms").unwrap().scenario;
     s.agents.truncate(1);
     s.agents[0].human = false;
     s.time_limit = 120;
@@ -84,7 +84,7 @@ fn a_solo_game_over_ssh_is_saved_to_the_room() {
     assert_eq!(recs.len(), 2);
     let mine = &recs[1];
     assert_eq!((mine.agent.name.as_str(), mine.agent.human), ("alice", true));
-    let map = sds::catalog::load("three_rooms").unwrap().scenario.map;
+    let map = sds_run::catalog::load("three_rooms").unwrap().scenario.map;
     assert_eq!(mine.verify_replay(&map), Ok(()));
 }
 

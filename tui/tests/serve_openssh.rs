@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use sds::serve::bench::ServerProcess;
+use sds_serve::bench::ServerProcess;
 
 /// A generous bound guarding against a hang; a refusal normally takes well under a second.
 const HANG: Duration = Duration::from_secs(10);
@@ -67,7 +67,7 @@ fn client(tool: &str, server: &ServerProcess, extra: &[&str], env: &[(&str, &str
 fn data_dir() -> tempfile::TempDir {
     // A room with one run already, so the server need not seed it with social players.
     let dir = tempfile::tempdir().unwrap();
-    let mut s = sds::catalog::load("three_rooms").unwrap().scenario;
+    let mut s = sds_run::catalog::load("three_rooms").unwrap().scenario;
     s.agents.truncate(1);
     s.agents[0].human = false;
     s.time_limit = 60;
@@ -75,7 +75,7 @@ fn data_dir() -> tempfile::TempDir {
     let rec = sds_core::episode::run_episode(sds_core::episode::Episode::new(&s, &[], 1).unwrap(), &mut c)
         .recordings
         .remove(0);
-    sds::store::Store::new(dir.path()).save("three_rooms", &rec).unwrap();
+    sds_run::store::Store::new(dir.path()).save("three_rooms", &rec).unwrap();
     dir
 }
 

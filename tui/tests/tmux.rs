@@ -67,7 +67,7 @@ fn playing_in_tmux_adds_exactly_one_recording_to_the_room() {
     let start = tmux.wait_for("reach the green gem", 240);
     assert!(start.contains("you"), "{start}");
     let seeded = room_files(data.path()).len();
-    assert_eq!(seeded, sds::play::SEED_PLAYERS, "a new room starts with the social players");
+    assert_eq!(seeded, sds_run::seed::SEED_PLAYERS, "a new room starts with the social players");
 
     for _ in 0..20 {
         tmux.run(&["send-keys", "-t", "sds", "Up"]);
@@ -85,7 +85,7 @@ fn playing_in_tmux_adds_exactly_one_recording_to_the_room() {
     let files = room_files(data.path());
     assert_eq!(files.len(), seeded + 1, "exactly one new recording");
     let human: Vec<_> =
-        files.iter().map(|f| sds::store::read_recording(f).unwrap()).filter(|r| r.agent.human).collect();
+        files.iter().map(|f| sds_run::store::read_recording(f).unwrap()).filter(|r| r.agent.human).collect();
     assert_eq!(human.len(), 1);
     assert!(human[0].frames.len() > 20, "the run moved for a while");
     let moved = human[0].frames[0].pose.position().distance(human[0].frames.last().unwrap().pose.position());

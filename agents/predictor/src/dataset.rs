@@ -2,7 +2,7 @@
 //!
 //! A room is an ordered list of recordings, and a run replays every earlier recording of the
 //! room as a ghost, aligned by episode tick: ghost `i` shows `frame_at(t)` at tick `t`, from its
-//! own `start_tick` to its last frame (`tui/src/play.rs::generate_room`, `core/src/world.rs`).
+//! own `start_tick` to its last frame (`tui/run/src/seed.rs::generate_room`, `core/src/world.rs`).
 //! Recordings saved from one episode (consecutive recordings with the same scenario and seed)
 //! were live together, so they are each other's neighbours too. So the agents around recording
 //! `j` at tick `t` are the recordings of earlier episodes and of its own episode that have a

@@ -48,8 +48,83 @@ fn core_does_no_io_reads_no_clock_and_spawns_no_threads() {
 #[test]
 fn only_the_host_names_wasmtime_and_only_the_tui_names_the_terminal() {
     check_absent("core/src", &["wasmtime", "ratatui", "crossterm"]);
-    check_absent("tui/src", &["wasmtime"]);
+    for dir in ["tui/src", "tui/run/src", "tui/game/src", "tui/serve/src", "tui/lab/src"] {
+        check_absent(dir, &["wasmtime"]);
+    }
     check_absent("agents/host/src", &["ratatui", "crossterm"]);
+}
+
+/// The normal (not dev) dependencies of the package in `dir`, by package name.
+fn dependencies(dir: &str) -> Vec<String> {
+    let text = fs::read_to_string(sds_tests::repo_root().join(dir).join("Cargo.toml")).unwrap();
+    let manifest: toml::Table = text.parse().unwrap();
+    manifest.get("dependencies").and_then(|d| d.as_table()).map(|d| d.keys().cloned().collect()).unwrap_or_default()
+}
+
+/// Every workspace member's folder, from the root `Cargo.toml`.
+fn members() -> Vec<String> {
+    let text = fs::read_to_string(sds_tests::repo_root().join("Cargo.toml")).unwrap();
+    let root: toml::Table = text.parse().unwrap();
+    let members = root["workspace"]["members"].as_array().unwrap();
+    members.iter().map(|m| m.as_str().unwrap().to_string()).collect()
+}
+
+#[test]
+fn only_the_binary_parses_arguments_and_each_outside_library_has_one_crate() {
+    let owners: [(&str, &[&str]); 6] = [
+        ("clap", &["tui"]),
+        ("anyhow", &["tui"]),
+        ("russh", &["tui/serve"]),
+        ("tokio", &["tui/serve"]),
+        ("crossterm", &["tui/game", "tui/serve"]),
+        ("ratatui", &["tui/game", "tui/serve", "tui/python"]),
+    ];
+    let members = members();
+    assert!(members.len() > 20, "{members:?}");
+    for member in &members {
+        let deps = dependencies(member);
+        for (dep, allowed) in owners {
+            assert!(
+                !deps.iter().any(|d| d == dep) || allowed.contains(&member.as_str()),
+                "{member} must not depend on {dep}"
+            );
+        }
+    }
+    for dir in ["tui/run/src", "tui/game/src", "tui/serve/src", "tui/lab/src", "tui/python/src"] {
+        check_absent(dir, &["clap::", "anyhow"]);
+    }
+}
+
+#[test]
+fn the_tui_crates_depend_one_way() {
+    // Each crate may use the ones listed before it, never one after it or beside it.
+    let never: [(&str, &[&str]); 5] = [
+        ("tui/run", &["sds-game", "sds-serve", "sds-lab", "sds"]),
+        ("tui/game", &["sds-serve", "sds-lab", "sds"]),
+        ("tui/serve", &["sds-lab", "sds"]),
+        ("tui/lab", &["sds-game", "sds-serve", "sds"]),
+        ("tui/python", &["sds-serve", "sds-lab", "sds"]),
+    ];
+    for (dir, forbidden) in never {
+        let deps = dependencies(dir);
+        for f in forbidden {
+            assert!(!deps.iter().any(|d| d == f), "{dir} must not depend on {f}");
+        }
+    }
+    for dep in ["sds-run", "sds-game", "sds-serve", "sds-lab"] {
+        assert!(dependencies("tui").iter().any(|d| d == dep), "the binary wires {dep}");
+    }
+}
+
+#[test]
+fn the_binary_is_thin() {
+    let dir = sds_tests::repo_root().join("tui/src");
+    let mut names: Vec<String> =
+        fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, ["cli.rs", "main.rs"], "tui/src holds only the argument structs and their dispatch");
+    let lines: usize = names.iter().map(|n| fs::read_to_string(dir.join(n)).unwrap().lines().count()).sum();
+    assert!(lines < 800, "tui/src has {lines} lines");
 }
 
 #[test]

@@ -6,11 +6,11 @@ use std::collections::VecDeque;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::widgets::Widget;
-use sds::app::{App, Mode};
 use sds_core::dynamics::Vec2;
 use sds_core::episode::Episode;
 use sds_core::map::GemColor;
 use sds_core::world::Role;
+use sds_game::app::{App, Mode};
 
 /// The watch screen of `episode` at `width` × `height` cells, one line per row.
 pub fn ansi(episode: &Episode, trails: &[VecDeque<Vec2>], title: &str, width: u16, height: u16) -> String {

@@ -9,9 +9,6 @@ use std::collections::{BTreeSet, VecDeque};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use sds::agents::Agents;
-use sds::catalog::Loaded;
-use sds::store::Store;
 use sds_core::agent::{ActOutput, AgentConfig, AgentFault, AgentInfo, Controller, FaultKind, Observation, Outcome};
 use sds_core::dynamics::{ACTION_LIMIT, Action, GridMove, Kinematics, grid_move_ticks};
 use sds_core::episode::Episode;
@@ -19,6 +16,9 @@ use sds_core::metrics::AgentMetrics;
 use sds_core::recording::Recording;
 use sds_dqn::train::{TickSeen, macro_case};
 use sds_dqn::{RewardConfig, move_reward};
+use sds_run::agents::Agents;
+use sds_run::catalog::Loaded;
+use sds_run::store::Store;
 
 use crate::features;
 
@@ -148,17 +148,17 @@ pub struct Sim {
     running: Option<Running>,
 }
 
-/// A set-up error (an `anyhow` one from the `sds` library) as its one-line text.
-fn setup_error(e: impl AsRef<dyn std::error::Error + Send + Sync + 'static>) -> SimError {
-    SimError::Setup(sds::error_line(e.as_ref()))
+/// A set-up error from `sds-run` as its one-line text, causes included.
+fn setup_error(e: sds_run::Error) -> SimError {
+    SimError::Setup(sds_run::error_line(&e))
 }
 
 impl Sim {
     /// Loads the scenario and the room, and resolves the learners; no episode runs yet.
     pub fn new(options: SimOptions) -> Result<Self, SimError> {
         let mut loaded =
-            sds::catalog::load(&options.scenario).map_err(|e| SimError::Argument(sds::error_line(e.as_ref())))?;
-        let store = Store::new(options.data_dir.clone().unwrap_or_else(sds::store::default_data_dir));
+            sds_run::catalog::load(&options.scenario).map_err(|e| SimError::Argument(sds_run::error_line(&e)))?;
+        let store = Store::new(options.data_dir.clone().unwrap_or_else(sds_run::store::default_data_dir));
         let room =
             if options.no_ghosts { None } else { options.room.clone().or_else(|| loaded.scenario.ghosts.clone()) };
         let ghosts = match &room {
@@ -264,13 +264,13 @@ impl Sim {
             self.seed = s;
             self.next = 0;
         }
-        let episode_seed = sds::run::episode_seed(self.seed, self.next);
+        let episode_seed = sds_run::run::episode_seed(self.seed, self.next);
         self.next += 1;
         // The previous episode's controllers hear how it ended, as `run_episode` tells them.
         self.close();
         let mut episode = Episode::new(&self.loaded.scenario, &self.ghosts, episode_seed)
             .map_err(|e| SimError::Setup(format!("scenario `{}`: spawning: {e}", self.loaded.scenario.name)))?;
-        sds::run::fill_assets(&self.loaded, &mut episode).map_err(setup_error)?;
+        sds_run::run::fill_assets(&self.loaded, &mut episode).map_err(setup_error)?;
         let mut slots = Vec::new();
         let mut controllers = Vec::with_capacity(episode.setups.len());
         for (slot, setup) in episode.setups.iter().enumerate() {

@@ -9,10 +9,10 @@ use std::process::{Command, Output};
 use std::sync::Arc;
 use std::time::Instant;
 
-use sds::agents::Agents;
 use sds_core::agent::Controller;
 use sds_core::episode::{Episode, Setup};
 use sds_core::recording::Recording;
+use sds_run::agents::Agents;
 
 // The observation encoder of the extension itself, so the reference is encoded the same way.
 #[path = "../src/features.rs"]
@@ -90,13 +90,13 @@ fn develop(venv: &Path) {
 /// The reference of the determinism check: the learner's observation at each decision, from
 /// sds-core with the scenario's own agents, and `sds run`'s metrics rows for the same episode.
 fn reference(ghosts: &[Arc<Recording>]) -> serde_json::Value {
-    let loaded = sds::catalog::load(SCENARIO).unwrap();
+    let loaded = sds_run::catalog::load(SCENARIO).unwrap();
     let agents = Agents::new(None, Default::default()).unwrap();
     let factory = |s: &Setup| agents.controller(s);
-    let report = sds::run::run_many(&loaded, ghosts, Some("ref".into()), SEED, 1, &factory).unwrap();
-    let seed = sds::run::episode_seed(SEED, 0);
+    let report = sds_run::run::run_many(&loaded, ghosts, Some("ref".into()), SEED, 1, &factory).unwrap();
+    let seed = sds_run::run::episode_seed(SEED, 0);
     let mut episode = Episode::new(&loaded.scenario, ghosts, seed).unwrap();
-    sds::run::fill_assets(&loaded, &mut episode).unwrap();
+    sds_run::run::fill_assets(&loaded, &mut episode).unwrap();
     let slot = loaded.scenario.agents.iter().position(|a| a.name == LEARNER).unwrap();
     let mut controllers: Vec<Box<dyn Controller>> =
         episode.setups.iter().map(factory).collect::<Result<_, _>>().unwrap();
@@ -130,10 +130,10 @@ fn the_python_package_passes_gymnasium_and_pettingzoo_checks_and_replays_sds_run
     let scratch = tempfile::tempdir().unwrap();
     let data = scratch.path().join("data");
     // A room of social players, as `sds rooms generate` fills one, for ghosts in every check.
-    let store = sds::store::Store::new(&data);
+    let store = sds_run::store::Store::new(&data);
     let agents = Agents::new(None, Default::default()).unwrap();
-    let three = sds::catalog::load("three_rooms").unwrap();
-    sds::play::generate_room(&store, "ref", &three, "social", 3, 1, &|s: &Setup| agents.controller(s)).unwrap();
+    let three = sds_run::catalog::load("three_rooms").unwrap();
+    sds_run::seed::generate_room(&store, "ref", &three, "social", 3, 1, &|s: &Setup| agents.controller(s)).unwrap();
     let ghosts = store.load_room("ref").unwrap().recordings;
     let reference = reference(&ghosts);
     let decisions = reference["observations"].as_array().unwrap().len();
