@@ -272,15 +272,15 @@ pub struct StepReport {
 #[derive(Debug, Clone)]
 pub struct World {
     /// The static map.
-    pub map: Arc<Map>,
+    pub(crate) map: Arc<Map>,
     /// Current tick; poses describe the world at this tick.
-    pub tick: u64,
+    pub(crate) tick: u64,
     /// Every body, live agents first (id = index).
-    pub bodies: Vec<Body>,
+    pub(crate) bodies: Vec<Body>,
     /// Live agents by slot.
-    pub live: Vec<LiveAgent>,
+    pub(crate) live: Vec<LiveAgent>,
     /// Ghost recordings by track.
-    pub ghosts: Vec<Arc<Recording>>,
+    pub(crate) ghosts: Vec<Arc<Recording>>,
     /// Broad-phase scratch; not part of the state's meaning.
     grid: Grid,
     /// Tick at which `grid` was last rebuilt.
@@ -311,6 +311,68 @@ pub fn advance_tick(
 }
 
 impl World {
+    /// The static map.
+    pub fn map(&self) -> &Arc<Map> {
+        &self.map
+    }
+
+    /// Current tick; poses describe the world at this tick.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Every body, live agents first (id = index).
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    /// Live agents by slot.
+    pub fn live(&self) -> &[LiveAgent] {
+        &self.live
+    }
+
+    /// Ghost recordings by track.
+    pub fn ghosts(&self) -> &[Arc<Recording>] {
+        &self.ghosts
+    }
+
+    /// Takes the live agent in `slot` and its body out of a world that is discarded, to place
+    /// them in another (a player joining a live room spawns alone first, among obstacles).
+    pub fn into_agent(mut self, slot: usize) -> Option<(LiveAgent, Body)> {
+        let agent = (slot < self.live.len()).then(|| self.live.swap_remove(slot))?;
+        let body = self.bodies.get(agent.id as usize)?.clone();
+        Some((agent, body))
+    }
+
+    /// Names the kind of agent that drives `slot` (a controller supplied from outside the
+    /// scenario's kinds, such as a Python learner), as metrics and recordings report it.
+    pub fn set_kind(&mut self, slot: usize, kind: &str) {
+        if let Some(a) = self.live.get_mut(slot) {
+            a.kind = kind.to_string();
+        }
+    }
+
+    /// A copy for display: every live agent's frames and fuel log left out (the bulk of a long
+    /// run, which no view reads), and the clock shown as `tick` (a live room's clock within its
+    /// round). The copy is for drawing and observing only, never for stepping on.
+    pub fn view(&self, tick: u64) -> World {
+        let live = self.live.iter().map(|a| LiveAgent { frames: Vec::new(), fuel: Vec::new(), ..a.clone() }).collect();
+        World { live, tick, ..self.clone_without_live() }
+    }
+
+    fn clone_without_live(&self) -> World {
+        World {
+            map: Arc::clone(&self.map),
+            tick: self.tick,
+            bodies: self.bodies.clone(),
+            live: Vec::new(),
+            ghosts: self.ghosts.clone(),
+            grid: self.grid.clone(),
+            grid_tick: self.grid_tick,
+            max_radius: self.max_radius,
+        }
+    }
+
     /// Takes a body out of the world now (a run that ended between ticks), keeping the grid
     /// invariant: the broad-phase grid holds exactly the bodies present, so observations made
     /// before the next step already see it gone.

@@ -77,16 +77,16 @@ fn check_run(s: &Scenario, moves: &[GridMove], ticks: usize) -> Run {
     let mut controllers: Vec<Box<dyn Controller>> = vec![Box::new(mover)];
     let mut ep = Episode::new(s, &[], 1).expect("the agent spawns");
     ep.init(&mut controllers);
-    let mut poses = vec![ep.world.bodies[0].pose];
+    let mut poses = vec![ep.world.bodies()[0].pose];
     let press = KeyEvent { key: sds_core::agent::Key::Up, action: KeyAction::Press };
     for _ in 0..ticks {
         if ep.is_done() {
             break;
         }
         ep.tick(&mut controllers, &mut |_| vec![press]);
-        poses.push(ep.world.bodies[0].pose);
+        poses.push(ep.world.bodies()[0].pose);
     }
-    let wall_contacts = ep.world.live[0].stats.wall_contacts;
+    let wall_contacts = ep.world.live()[0].stats.wall_contacts;
     let recording = ep.result().recordings.remove(0);
     Run { poses, asked: asked.load(Ordering::SeqCst), keys: keys.load(Ordering::SeqCst), recording, wall_contacts }
 }

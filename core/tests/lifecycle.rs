@@ -60,7 +60,7 @@ fn replay(recs: &[Arc<Recording>]) -> Episode {
 /// What anyone can see of the bodies: an absent body's pose is nobody's business.
 fn state(ep: &Episode) -> Vec<String> {
     ep.world
-        .bodies
+        .bodies()
         .iter()
         .map(|b| match b.present {
             true => format!("{} at {:?} after {:?}", b.id, b.pose, b.last_action),
@@ -83,7 +83,7 @@ proptest! {
         }
         let rules = sought.config.rules;
         prop_assert!(sought.world.seek(target, &rules));
-        prop_assert_eq!(sought.world.tick, target);
+        prop_assert_eq!(sought.world.tick(), target);
         prop_assert_eq!(state(&sought), state(&stepped));
     }
 }
@@ -94,7 +94,7 @@ fn a_world_with_live_agents_is_not_sought() {
     let before = state(&ep);
     let rules = ep.config.rules;
     assert!(!ep.world.seek(50, &rules));
-    assert_eq!((ep.world.tick, state(&ep)), (0, before));
+    assert_eq!((ep.world.tick(), state(&ep)), (0, before));
 }
 
 #[test]
@@ -107,21 +107,21 @@ fn a_resumed_world_keeps_its_runs_and_places_its_ghosts() {
         ep.step_with(&[go(), go()]);
     }
     // The room keeps the second walker only, and the ghosts change to the first recording alone.
-    let carried = vec![(ep.world.live[1].clone(), ep.world.bodies[1].clone())];
+    let carried = vec![(ep.world.live()[1].clone(), ep.world.bodies()[1].clone())];
     let rules = ep.config.rules;
     let world =
-        sds_core::world::World::resume(Arc::clone(&ep.world.map), carried, vec![Arc::clone(&recs[0])], 60, &rules);
-    assert_eq!(world.tick, 60);
-    let (agent, body) = (&world.live[0], &world.bodies[0]);
+        sds_core::world::World::resume(Arc::clone(ep.world.map()), carried, vec![Arc::clone(&recs[0])], 60, &rules);
+    assert_eq!(world.tick(), 60);
+    let (agent, body) = (&world.live()[0], &world.bodies()[0]);
     assert_eq!((agent.id, body.id), (0, 0));
-    assert_eq!(agent.name, ep.world.live[1].name);
-    assert_eq!(agent.frames, ep.world.live[1].frames, "the run so far is kept");
-    assert_eq!(agent.stats.ticks, ep.world.live[1].stats.ticks);
-    assert_eq!(body.pose, ep.world.bodies[1].pose);
+    assert_eq!(agent.name, ep.world.live()[1].name);
+    assert_eq!(agent.frames, ep.world.live()[1].frames, "the run so far is kept");
+    assert_eq!(agent.stats.ticks, ep.world.live()[1].stats.ticks);
+    assert_eq!(body.pose, ep.world.bodies()[1].pose);
     // The ghost stands where the same recording's ghost stands in the old world, last action too.
     let old_ghost =
-        ep.world.bodies.iter().find(|b| matches!(b.role, sds_core::world::Role::Ghost { track: 0 })).unwrap();
-    let new_ghost = &world.bodies[1];
+        ep.world.bodies().iter().find(|b| matches!(b.role, sds_core::world::Role::Ghost { track: 0 })).unwrap();
+    let new_ghost = &world.bodies()[1];
     assert_eq!(
         (new_ghost.pose, new_ghost.present, new_ghost.last_action),
         (old_ghost.pose, old_ghost.present, old_ghost.last_action)
@@ -142,14 +142,14 @@ fn a_run_ended_between_ticks_finishes_like_any_other() {
     for _ in 0..30 {
         ep.step_with(&[forward(), forward()]);
     }
-    let tick = ep.world.tick;
+    let tick = ep.world.tick();
     let seen_before = ep.world.observe(1, &ep.config, Vec::new()).others.len();
     assert_eq!(seen_before, 1, "b sees a before a leaves");
 
     assert!(ep.end_run(0, Outcome::Timeout));
-    let a = &ep.world.live[0];
+    let a = &ep.world.live()[0];
     assert_eq!((a.outcome, a.end_tick), (Some(Outcome::Timeout), Some(tick)));
-    assert!(!ep.world.bodies[a.id as usize].present);
+    assert!(!ep.world.bodies()[a.id as usize].present);
     assert!(matches!(
         ep.events.last(),
         Some(Event::Finished { tick: t, agent: 0, outcome: Outcome::Timeout }) if *t == tick
@@ -162,12 +162,12 @@ fn a_run_ended_between_ticks_finishes_like_any_other() {
     assert!(!ep.end_run(0, Outcome::Success));
     assert!(!ep.end_run(9, Outcome::Timeout));
     assert_eq!(ep.events.len(), events);
-    assert_eq!(ep.world.live[0].outcome, Some(Outcome::Timeout));
+    assert_eq!(ep.world.live()[0].outcome, Some(Outcome::Timeout));
 
     // The world goes on for the others, and the ended run is recorded as it stood.
     ep.step_with(&[None, forward()]);
-    assert_eq!(ep.world.tick, tick + 1);
-    assert!(ep.world.live[1].outcome.is_none());
+    assert_eq!(ep.world.tick(), tick + 1);
+    assert!(ep.world.live()[1].outcome.is_none());
     let rec = &ep.result().recordings[0];
     assert_eq!(rec.outcome, Outcome::Timeout);
     assert_eq!(rec.frames.len() as u64, tick + 1);

@@ -656,11 +656,11 @@ struct Moved {
 }
 
 fn position(ep: &Episode) -> Vec2 {
-    ep.world.bodies[ep.world.live[0].id as usize].pose.position()
+    ep.world.bodies()[ep.world.live()[0].id as usize].pose.position()
 }
 
 fn contacts(ep: &Episode) -> u32 {
-    let s = ep.world.live[0].stats;
+    let s = ep.world.live()[0].stats;
     s.agent_contacts + s.ghost_contacts
 }
 
@@ -691,7 +691,7 @@ fn move_once(ep: &mut Episode, a: usize, step: f64, visited: &mut BTreeSet<(i64,
     loop {
         let before = contacts(ep);
         ep.step_with(&[answer.take()]);
-        let live = &ep.world.live[0];
+        let live = &ep.world.live()[0];
         ticks.push(TickSeen {
             at_goal: live.outcome == Some(Outcome::Success),
             wall_blocked: live.wall_blocked,
@@ -702,7 +702,7 @@ fn move_once(ep: &mut Episode, a: usize, step: f64, visited: &mut BTreeSet<(i64,
             break;
         }
     }
-    let live = &ep.world.live[0];
+    let live = &ep.world.live()[0];
     let fresh = visited.insert(cell(ep, step));
     let (case, contact) = macro_case(&ticks, !fresh);
     Moved {
@@ -734,16 +734,16 @@ pub fn greedy_rollout(
         let out = move_once(&mut ep, a, step, &mut visited, goal);
         moves += 1;
         success = out.case == RewardCase::Goal;
-        if success || ep.world.live[0].outcome.is_some() {
+        if success || ep.world.live()[0].outcome.is_some() {
             break;
         }
     }
     Ok(Rollout {
         success,
         contacts: contacts(&ep),
-        wall_contacts: ep.world.live[0].stats.wall_contacts,
+        wall_contacts: ep.world.live()[0].stats.wall_contacts,
         steps: moves,
-        ticks: ep.world.tick,
+        ticks: ep.world.tick(),
         final_distance: position(&ep).distance(goal),
     })
 }

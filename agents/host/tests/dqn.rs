@@ -73,7 +73,7 @@ fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize
     let mut compared = 0;
     let mut moves = 0u64;
     while !episode.is_done() && episode.world.is_running(0) {
-        let answers: Vec<_> = (0..episode.world.live.len())
+        let answers: Vec<_> = (0..episode.world.live().len())
             .map(|slot| {
                 episode.world.awaits_decision(slot).then(|| {
                     let obs = episode.world.observe(slot, &episode.config, Vec::new());

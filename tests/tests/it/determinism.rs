@@ -69,14 +69,14 @@ fn ghosts_follow_their_recordings_exactly() {
     let mut c = native_controllers(&s);
     let mut ep = Episode::new(&s, &ghosts, 2).unwrap();
     ep.init(&mut c);
-    let n_live = ep.world.live.len();
+    let n_live = ep.world.live().len();
     while !ep.is_done() {
         ep.tick(&mut c, &mut |_| Vec::new());
         for (k, g) in ghosts.iter().enumerate() {
-            let body = &ep.world.bodies[n_live + k];
-            match g.frame_at(ep.world.tick) {
-                Some(f) => assert!(body.present && body.pose == f.pose, "ghost {k} at tick {}", ep.world.tick),
-                None => assert!(!body.present, "ghost {k} should have left by tick {}", ep.world.tick),
+            let body = &ep.world.bodies()[n_live + k];
+            match g.frame_at(ep.world.tick()) {
+                Some(f) => assert!(body.present && body.pose == f.pose, "ghost {k} at tick {}", ep.world.tick()),
+                None => assert!(!body.present, "ghost {k} should have left by tick {}", ep.world.tick()),
             }
         }
     }

@@ -47,7 +47,7 @@ proptest! {
         let mut world = World::new(Arc::new(map.clone()), poses.iter().map(|&p| live(p)).collect(), vec![]);
         let cfg = StepConfig { rules: GoalRules { isolate_hold: u32::MAX, ..GoalRules::default() }, end_on_collision: false, time_limit: 10_000, goals_visible: false, observe_limit: 32 };
         for (k, &(v_p, v_r)) in actions.iter().enumerate() {
-            let before: Vec<Pose> = world.bodies.iter().map(|b| b.pose).collect();
+            let before: Vec<Pose> = world.bodies().iter().map(|b| b.pose).collect();
             // Each agent gets a different rotation of the action sequence.
             let answers: Vec<_> = (0..poses.len()).map(|i| {
                 let (p, r) = actions[(k + 37 * i) % actions.len()];
@@ -55,7 +55,7 @@ proptest! {
                 Some(Ok(ActOutput::action(a)))
             }).collect();
             step(&mut world, &answers, &cfg);
-            for (b, old) in world.bodies.iter().zip(&before) {
+            for (b, old) in world.bodies().iter().zip(&before) {
                 let p = b.pose;
                 prop_assert!(p.is_finite());
                 prop_assert!((-180.0..180.0).contains(&p.theta), "heading {}", p.theta);

@@ -130,7 +130,7 @@ pub struct App {
 impl App {
     /// Appends every present body's position to its trail (absent bodies lose theirs).
     pub fn push_trails(&mut self) {
-        for (b, trail) in self.episode.world.bodies.iter().zip(self.trails.iter_mut()) {
+        for (b, trail) in self.episode.world.bodies().iter().zip(self.trails.iter_mut()) {
             if b.present {
                 trail.push_back(b.pose.position());
                 if trail.len() > TRAIL {
@@ -146,8 +146,8 @@ impl App {
     pub fn new(mode: Mode, title: String, mut episode: Episode, mut controllers: Vec<Box<dyn Controller>>) -> Self {
         episode.init(&mut controllers);
         let human = (mode == Mode::Play).then(|| episode.setups.iter().position(|s| s.human)).flatten();
-        let replay_end = episode.world.ghosts.iter().map(|g| g.end_tick()).max().unwrap_or(0);
-        let n = episode.world.bodies.len();
+        let replay_end = episode.world.ghosts().iter().map(|g| g.end_tick()).max().unwrap_or(0);
+        let n = episode.world.bodies().len();
         Self {
             mode,
             title,
@@ -192,16 +192,16 @@ impl App {
     fn selectable(&self) -> usize {
         match self.mode {
             Mode::Play => 0,
-            Mode::Watch => self.episode.world.live.len(),
-            Mode::Replay => self.episode.world.ghosts.len(),
+            Mode::Watch => self.episode.world.live().len(),
+            Mode::Replay => self.episode.world.ghosts().len(),
         }
     }
 
     fn name_of(&self, i: usize) -> Option<&str> {
         match self.mode {
             Mode::Play => None,
-            Mode::Watch => self.episode.world.live.get(i).map(|a| a.name.as_str()),
-            Mode::Replay => self.episode.world.ghosts.get(i).map(|g| g.agent.name.as_str()),
+            Mode::Watch => self.episode.world.live().get(i).map(|a| a.name.as_str()),
+            Mode::Replay => self.episode.world.ghosts().get(i).map(|g| g.agent.name.as_str()),
         }
     }
 
@@ -217,7 +217,7 @@ impl App {
 
     /// Current tick.
     pub fn tick(&self) -> u64 {
-        self.episode.world.tick
+        self.episode.world.tick()
     }
 
     /// The human's recording once the run has ended (play mode).
@@ -229,7 +229,7 @@ impl App {
 
     fn finished(&self) -> bool {
         match (self.mode, self.human) {
-            (Mode::Play, Some(slot)) => self.episode.world.live[slot].outcome.is_some() || self.episode.is_done(),
+            (Mode::Play, Some(slot)) => self.episode.world.live()[slot].outcome.is_some() || self.episode.is_done(),
             (Mode::Replay, _) => self.tick() >= self.replay_end,
             _ => self.episode.is_done(),
         }
@@ -239,7 +239,7 @@ impl App {
         if self.ended.is_none() {
             let controllers = &mut self.controllers;
             for (slot, c) in controllers.iter_mut().enumerate() {
-                c.end_episode(self.episode.world.live[slot].outcome.unwrap_or(Outcome::Timeout));
+                c.end_episode(self.episode.world.live()[slot].outcome.unwrap_or(Outcome::Timeout));
             }
             self.ended = Some(self.episode.result().metrics);
             self.log.pull(self.tick());

@@ -91,15 +91,15 @@ fn measure(name: &str, base: &Scenario, live: usize, ghosts: &[Arc<Recording>], 
     let start = Instant::now();
     while !ep.is_done() {
         ep.tick(&mut c, &mut |_| Vec::new());
-        agent_ticks += ep.world.bodies.iter().filter(|b| b.present).count() as u64;
+        agent_ticks += ep.world.bodies().iter().filter(|b| b.present).count() as u64;
     }
     let secs = start.elapsed().as_secs_f64();
     Ok(BenchRow {
         name: name.into(),
         live,
         ghosts: ghosts.len(),
-        ticks: ep.world.tick,
-        ticks_per_sec: ep.world.tick as f64 / secs,
+        ticks: ep.world.tick(),
+        ticks_per_sec: ep.world.tick() as f64 / secs,
         agent_ticks_per_sec: agent_ticks as f64 / secs,
     })
 }
@@ -192,7 +192,7 @@ pub fn frames(width: u16, height: u16, frames: usize) -> Result<FrameBench> {
         bytes += counter.0.load(std::sync::atomic::Ordering::Relaxed) - before;
     }
     times.sort_by(f64::total_cmp);
-    let agents = app.episode.world.bodies.len();
+    let agents = app.episode.world.bodies().len();
     Ok(FrameBench {
         width,
         height,

@@ -148,7 +148,7 @@ pub fn replay_session(store: &Store, target: &str) -> Result<App> {
 pub fn replay_with_log(store: &Store, target: &str, log: Option<&Path>, log_episode: Option<u64>) -> Result<App> {
     let mut app = replay_session(store, target)?;
     if let Some(path) = log.map(Path::to_path_buf).or_else(|| tournament_log(store, target)) {
-        let names: Vec<String> = app.episode.world.ghosts.iter().map(|g| g.agent.name.clone()).collect();
+        let names: Vec<String> = app.episode.world.ghosts().iter().map(|g| g.agent.name.clone()).collect();
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
         let file = sds_run::agentlog::read_log_file(&path, &names, log_episode)
             .with_context(|| format!("reading the log {}", path.display()))?;

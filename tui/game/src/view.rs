@@ -68,7 +68,7 @@ fn dim(c: Color) -> Color {
 impl App {
     /// The agent whose numbers the side panel shows: the human, else the selected live agent.
     pub fn focus(&self) -> Option<usize> {
-        let live = self.episode.world.live.len();
+        let live = self.episode.world.live().len();
         self.human.or((live > 0).then(|| self.selected.min(live - 1)))
     }
 
@@ -83,7 +83,7 @@ impl App {
             Role::Ghost { .. } => GHOST,
             Role::Live { slot } if Some(slot) == self.human => PLAYER,
             Role::Live { slot } => {
-                if self.episode.world.live[slot].outcome == Some(Outcome::Fault) {
+                if self.episode.world.live()[slot].outcome == Some(Outcome::Fault) {
                     Color::Red
                 } else {
                     PALETTE[slot % PALETTE.len()]
@@ -94,7 +94,7 @@ impl App {
 
     fn draw_world(&self, ctx: &mut Context<'_>) {
         let world = &self.episode.world;
-        let map = &world.map;
+        let map = &world.map();
         // Walls are solid: half-block cells give them full colour at double vertical resolution.
         ctx.marker(Marker::HalfBlock);
         for w in &map.walls {
@@ -116,7 +116,7 @@ impl App {
             ctx.draw(&CLine { x1, y1, x2, y2, color: WALL });
         }
         if self.show_trails {
-            for (b, trail) in world.bodies.iter().zip(&self.trails) {
+            for (b, trail) in world.bodies().iter().zip(&self.trails) {
                 let pts: Vec<(f64, f64)> = trail.iter().step_by(3).map(|p| (p.x, p.y)).collect();
                 ctx.draw(&Points { coords: &pts, color: dim(self.body_color(b)) });
             }
@@ -127,7 +127,7 @@ impl App {
             }
         }
         if let Some(slot) = self.focus() {
-            let body = &world.bodies[world.live[slot].id as usize];
+            let body = &world.bodies()[world.live()[slot].id as usize];
             let goal = body.goal;
             if let (GoalKind::Point, Some(t)) = (goal.kind, goal.target) {
                 ctx.draw(&CLine { x1: t.x - 8.0, y1: t.y, x2: t.x + 8.0, y2: t.y, color: Color::White });
@@ -135,7 +135,7 @@ impl App {
             }
         }
         if self.show_overlay {
-            for (slot, agent) in world.live.iter().enumerate() {
+            for (slot, agent) in world.live().iter().enumerate() {
                 let color = dim(PALETTE[slot % PALETTE.len()]);
                 for line in &agent.debug {
                     let c = if line.label.starts_with("pred") { dim(GHOST) } else { color };
@@ -147,7 +147,7 @@ impl App {
         }
         ctx.layer();
         let rings = self.show_rings.then_some(self.episode.config.rules.personal_space);
-        for b in world.bodies.iter().filter(|b| b.present) {
+        for b in world.bodies().iter().filter(|b| b.present) {
             let color = self.body_color(b);
             if let Some(r) = rings.filter(|_| matches!(b.role, Role::Live { .. })) {
                 ctx.draw(&Circle { x: b.pose.x, y: b.pose.y, radius: r, color: dim(color) });
@@ -163,7 +163,7 @@ impl App {
         let world = &self.episode.world;
         let cfg = &self.episode.config;
         let mut lines = Vec::new();
-        let secs = world.tick as f64 * DT;
+        let secs = world.tick() as f64 * DT;
         let limit = match self.mode {
             Mode::Replay => self.replay_end as f64 * DT,
             _ => cfg.time_limit as f64 * DT,
@@ -179,8 +179,8 @@ impl App {
         }
         lines.push(Line::from(status));
         if let Some(slot) = self.focus() {
-            let agent = &world.live[slot];
-            let body = &world.bodies[agent.id as usize];
+            let agent = &world.live()[slot];
+            let body = &world.bodies()[agent.id as usize];
             let who = if Some(slot) == self.human { "you".to_string() } else { agent.name.clone() };
             lines.push(Line::from(""));
             lines.push(Line::from(vec![
@@ -220,7 +220,7 @@ impl App {
                 s.wall_contacts
             )));
             let nearest = world
-                .bodies
+                .bodies()
                 .iter()
                 .filter(|b| b.present && b.id != body.id)
                 .map(|b| b.pose.position().distance(body.pose.position()))
@@ -233,23 +233,23 @@ impl App {
             let near = if nearest.is_finite() { format!("{nearest:.0} px") } else { "nobody".into() };
             lines.push(Line::from(vec![Span::raw(" nearest "), Span::styled(near, near_style)]));
         }
-        let ghosts = world.bodies.iter().filter(|b| matches!(b.role, Role::Ghost { .. }) && b.present).count();
+        let ghosts = world.bodies().iter().filter(|b| matches!(b.role, Role::Ghost { .. }) && b.present).count();
         lines.push(Line::from(""));
         lines.push(Line::from(Span::styled(
-            format!(" agents: {} live, {ghosts} ghosts here", world.live.len()),
+            format!(" agents: {} live, {ghosts} ghosts here", world.live().len()),
             Style::new().add_modifier(Modifier::UNDERLINED),
         )));
         // With the log open the list shows a window round the selected agent, so the log keeps
         // its rows in a crowd.
-        let n = world.live.len();
+        let n = world.live().len();
         let (from, to) = if self.log_open() && n > LIST_WITH_LOG {
             let from = self.selected.min(n - 1).saturating_sub(LIST_WITH_LOG / 2).min(n - LIST_WITH_LOG);
             (from, from + LIST_WITH_LOG)
         } else {
             (0, n)
         };
-        for (slot, a) in world.live.iter().enumerate().take(to).skip(from) {
-            let body = &world.bodies[a.id as usize];
+        for (slot, a) in world.live().iter().enumerate().take(to).skip(from) {
+            let body = &world.bodies()[a.id as usize];
             let (status, style) = match a.outcome {
                 None => ("running".to_string(), Style::new()),
                 Some(Outcome::Success) => ("done ✓".to_string(), Style::new().green()),
@@ -420,8 +420,8 @@ impl Widget for &App {
         let title = format!(" {} ", self.title);
         Canvas::default()
             .block(Block::default().borders(Borders::NONE))
-            .x_bounds([0.0, self.episode.world.map.width])
-            .y_bounds([0.0, self.episode.world.map.height])
+            .x_bounds([0.0, self.episode.world.map().width])
+            .y_bounds([0.0, self.episode.world.map().height])
             .paint(|ctx| self.draw_world(ctx))
             .render(world_area, buf);
         let info = self.panel_lines();

@@ -48,7 +48,7 @@ fn game() -> App {
 /// Where the human is.
 fn human_at(app: &App) -> sds_core::dynamics::Vec2 {
     let slot = app.human.unwrap();
-    app.episode.world.bodies[app.episode.world.live[slot].id as usize].pose.position()
+    app.episode.world.bodies()[app.episode.world.live()[slot].id as usize].pose.position()
 }
 
 fn frame(app: &App, w: u16, h: u16) -> String {
@@ -143,7 +143,7 @@ fn watch_shows_the_selected_agents_log_and_tab_moves_it() {
     let ep = Episode::new(&s, &[], 5).unwrap();
     let sink = LogSink::default();
     let app = App::new(Mode::Watch, "sds watch · crowded · seed 5".into(), ep, native(n));
-    let names: Vec<String> = app.episode.world.live.iter().map(|a| a.name.clone()).collect();
+    let names: Vec<String> = app.episode.world.live().iter().map(|a| a.name.clone()).collect();
     assert!(names.len() >= 2, "{names:?}");
     sink.lock().unwrap().push(log_line(&names[0], None, LineKind::Log(LogLevel::Info), "planner ready: 400 samples"));
     let mut app = app.with_log(LogPane::live(Arc::clone(&sink)));

@@ -157,7 +157,7 @@ impl Sim {
 
     /// The current tick.
     fn tick(&self) -> PyResult<u64> {
-        guard(|| Ok(self.inner.view()?.0.world.tick))
+        guard(|| Ok(self.inner.view()?.0.world.tick()))
     }
 
     /// Starts an episode: with a seed, the first episode of `sds run --seed SEED`, else the next one.

@@ -103,7 +103,7 @@ impl Image {
 
 /// The world as an RGB image of `scale` pixels per world px: `(height, width, bytes)`.
 pub fn rgb(episode: &Episode, trails: &[VecDeque<Vec2>], learners: &[usize], scale: f64) -> (usize, usize, Vec<u8>) {
-    let map = &episode.world.map;
+    let map = &episode.world.map();
     #[expect(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "image sizes from a bounded map")]
     let (w, h) = ((map.width * scale).round().max(1.0) as usize, (map.height * scale).round().max(1.0) as usize);
     let mut img = Image { w, h, scale, world_h: map.height, px: BACKGROUND.repeat(w * h) };
@@ -118,13 +118,13 @@ pub fn rgb(episode: &Episode, trails: &[VecDeque<Vec2>], learners: &[usize], sca
         Role::Live { slot } if learners.contains(&slot) => LEARNER,
         Role::Live { .. } => LIVE,
     };
-    for (body, trail) in episode.world.bodies.iter().zip(trails) {
+    for (body, trail) in episode.world.bodies().iter().zip(trails) {
         let c = colour(body.role);
         for p in trail {
             img.disc(*p, 0.8, c, 0.35);
         }
     }
-    for body in episode.world.bodies.iter().filter(|b| b.present) {
+    for body in episode.world.bodies().iter().filter(|b| b.present) {
         let c = colour(body.role);
         img.disc(body.pose.position(), body.radius, c, 1.0);
         // A heading tick: a dark dot towards where the agent faces.

@@ -302,7 +302,7 @@ impl Sim {
         // which are the scenario's kind, were built).
         for &l in &self.learners {
             episode.setups[l].kind = "python".into();
-            episode.world.live[l].kind = "python".into();
+            episode.world.set_kind(l, "python");
         }
         episode.init(&mut controllers);
         let tracks = self
@@ -316,7 +316,7 @@ impl Sim {
                 t
             })
             .collect();
-        let trails = vec![VecDeque::new(); episode.world.bodies.len()];
+        let trails = vec![VecDeque::new(); episode.world.bodies().len()];
         let mut running = Running { episode, controllers, slots, experts, tracks, trails };
         push_trails(&mut running, self.options.trail);
         self.running = Some(running);
@@ -325,7 +325,7 @@ impl Sim {
 
     fn cell_of(&self, episode: &Episode, i: usize, slot: usize) -> (i64, i64) {
         let size = self.grid_step(i).unwrap_or(self.options.cell);
-        let p = episode.world.bodies[episode.world.live[slot].id as usize].pose.position();
+        let p = episode.world.bodies()[episode.world.live()[slot].id as usize].pose.position();
         #[expect(clippy::cast_possible_truncation, reason = "cells of a world of at most a few thousand px")]
         ((p.x / size).round() as i64, (p.y / size).round() as i64)
     }
@@ -351,7 +351,7 @@ impl Sim {
         let r = self.running()?;
         let ep = &r.episode;
         let obs = ep.world.observe(self.learners[i], &ep.config, Vec::new());
-        features::encode(&obs, &ep.world.map, ep.config.time_limit, self.options.k, out);
+        features::encode(&obs, ep.world.map(), ep.config.time_limit, self.options.k, out);
         Ok(())
     }
 
@@ -450,7 +450,7 @@ impl Sim {
             let before: Vec<(u32, u64)> = learners
                 .iter()
                 .map(|&l| {
-                    let s = r.episode.world.live[l].stats;
+                    let s = r.episode.world.live()[l].stats;
                     (s.agent_contacts + s.ghost_contacts, s.personal_space_ticks)
                 })
                 .collect();
@@ -460,9 +460,9 @@ impl Sim {
                 if !active[i] {
                     continue;
                 }
-                let live = &r.episode.world.live[l];
+                let live = &r.episode.world.live()[l];
                 // Ticks after its run ended are not the learner's.
-                if live.end_tick.is_some_and(|t| t < r.episode.world.tick) {
+                if live.end_tick.is_some_and(|t| t < r.episode.world.tick()) {
                     continue;
                 }
                 let s = live.stats;
@@ -488,8 +488,8 @@ impl Sim {
                 continue;
             }
             let ep = &r.episode;
-            let live = &ep.world.live[l];
-            let body = &ep.world.bodies[live.id as usize];
+            let live = &ep.world.live()[l];
+            let body = &ep.world.bodies()[live.id as usize];
             let p = body.pose.position();
             #[expect(clippy::cast_possible_truncation, reason = "cells of a world of at most a few thousand px")]
             let cell = ((p.x / cells[i]).round() as i64, (p.y / cells[i]).round() as i64);
@@ -499,7 +499,7 @@ impl Sim {
             track.cell = cell;
             let distance = body.goal.target.map_or(0.0, |g| g.distance(p));
             let (case, onset) = macro_case(&seen[i], visited);
-            let mut cfg = RewardConfig::paper(budgets[i], ep.world.map.width as f32);
+            let mut cfg = RewardConfig::paper(budgets[i], ep.world.map().width as f32);
             if reward_kind == RewardKind::Social {
                 cfg.contact_onset = contact_penalty;
             }
@@ -541,7 +541,7 @@ impl Sim {
     pub fn recordings(&self) -> Result<Vec<Recording>, SimError> {
         let ep = &self.running()?.episode;
         let mut recs = ep.world.recordings(&ep.scenario, ep.seed);
-        for (rec, a) in recs.iter_mut().zip(&ep.world.live) {
+        for (rec, a) in recs.iter_mut().zip(ep.world.live()) {
             // A run still under way is saved as it stands, ended now.
             rec.outcome = a.outcome.unwrap_or(Outcome::Timeout);
         }
@@ -577,7 +577,7 @@ impl Sim {
     pub fn close(&mut self) {
         if let Some(mut r) = self.running.take() {
             for (slot, c) in r.controllers.iter_mut().enumerate() {
-                c.end_episode(r.episode.world.live[slot].outcome.unwrap_or(Outcome::Timeout));
+                c.end_episode(r.episode.world.live()[slot].outcome.unwrap_or(Outcome::Timeout));
             }
         }
     }
@@ -587,7 +587,7 @@ fn push_trails(r: &mut Running, keep: usize) {
     if keep == 0 {
         return;
     }
-    for (b, trail) in r.episode.world.bodies.iter().zip(r.trails.iter_mut()) {
+    for (b, trail) in r.episode.world.bodies().iter().zip(r.trails.iter_mut()) {
         if b.present {
             trail.push_back(b.pose.position());
             if trail.len() > keep {

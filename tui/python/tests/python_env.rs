@@ -106,7 +106,7 @@ fn reference(ghosts: &[Arc<Recording>]) -> serde_json::Value {
     while !episode.is_done() && episode.world.is_running(slot) {
         if episode.world.awaits_decision(slot) {
             let obs = episode.world.observe(slot, &episode.config, Vec::new());
-            features::encode(&obs, &episode.world.map, episode.config.time_limit, K, &mut buf);
+            features::encode(&obs, episode.world.map(), episode.config.time_limit, K, &mut buf);
             observations.push(buf.clone());
         }
         episode.tick(&mut controllers, &mut |_| Vec::new());

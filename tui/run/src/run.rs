@@ -89,7 +89,7 @@ pub fn fill_assets(loaded: &Loaded, episode: &mut Episode) -> Result<()> {
         // The analysis-only oracle predictor reads this episode's ghosts, which only the host knows.
         let setup = &mut episode.setups[slot];
         if setup.config.params.iter().any(|(k, v)| k == "predictor" && v == "oracle") {
-            let data = sds_core::oracle::encode(&episode.world.ghosts);
+            let data = sds_core::oracle::encode(episode.world.ghosts());
             setup.config.assets.push(Asset { name: sds_core::oracle::ORACLE_ASSET.to_string(), data });
         }
     }

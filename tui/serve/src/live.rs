@@ -251,7 +251,7 @@ impl<'a> Room<'a> {
     }
 
     fn tick(&self) -> u64 {
-        self.episode.world.tick
+        self.episode.world.tick()
     }
 
     fn run(&mut self, rx: &Receiver<ToRoom>, shared: &LiveRoom, stop: &AtomicBool) {
@@ -376,8 +376,14 @@ impl<'a> Room<'a> {
         let spec = sds_core::scenario::AgentSpec { name: name.to_string(), spawn, ..spec };
         let one = Scenario { agents: vec![spec], ..self.scenario.clone() };
         // Everyone present now is an obstacle the newcomer must not spawn on.
-        let obstacles: Vec<Arc<Recording>> =
-            self.episode.world.bodies.iter().filter(|b| b.present).map(|b| Arc::new(obstacle(b, &one.name))).collect();
+        let obstacles: Vec<Arc<Recording>> = self
+            .episode
+            .world
+            .bodies()
+            .iter()
+            .filter(|b| b.present)
+            .map(|b| Arc::new(obstacle(b, &one.name)))
+            .collect();
         self.joins += 1;
         let seed = derive_seed(self.setup.seed, &[self.joins]);
         let mut solo = Episode::new(&one, &obstacles, seed)?;
@@ -388,8 +394,9 @@ impl<'a> Room<'a> {
         if let Err(fault) = controller.init(&setup.config) {
             sds_run::bail!("the keyboard agent failed to start: {}", fault.message);
         }
-        let agent = solo.world.live.swap_remove(0);
-        let body = solo.world.bodies.swap_remove(0);
+        let Some((agent, body)) = solo.world.into_agent(0) else {
+            sds_run::bail!("scenario `{}`: the player did not spawn", self.scenario.name);
+        };
         let player = Player { id, reply, joined: self.tick(), keys: Vec::new(), left: None, reported: false };
         self.rebuild(Some((agent, body, setup, controller, player)));
         Ok(())
@@ -424,7 +431,7 @@ impl<'a> Room<'a> {
     /// and the ghosts become those of the current round.
     fn rebuild(&mut self, add: Option<Joiner>) {
         let tick = self.tick();
-        let map = Arc::clone(&self.episode.world.map);
+        let map = Arc::clone(self.episode.world.map());
         let old = std::mem::replace(&mut self.episode.world, World::new(map, Vec::new(), Vec::new()));
         let old_ghost_keys = std::mem::take(&mut self.ghost_keys);
         let setups = std::mem::take(&mut self.episode.setups);
@@ -432,21 +439,21 @@ impl<'a> Room<'a> {
             std::mem::take(&mut self.controllers).into_iter().map(Some).collect();
         let mut players: Vec<Option<Player>> = std::mem::take(&mut self.players).into_iter().map(Some).collect();
         let keep: Vec<usize> =
-            (0..old.live.len()).filter(|&s| players[s].as_ref().is_some_and(|p| !p.reported)).collect();
+            (0..old.live().len()).filter(|&s| players[s].as_ref().is_some_and(|p| !p.reported)).collect();
         let ghosts = self.round_ghosts();
         let n_live = keep.len() + usize::from(add.is_some());
         // Old body id -> new body id, for the contact lists.
         let mut ids: BTreeMap<u32, u32> = BTreeMap::new();
         for (new, &s) in keep.iter().enumerate() {
-            ids.insert(old.live[s].id, new as u32);
+            ids.insert(old.live()[s].id, new as u32);
         }
         for (track, key) in old_ghost_keys.iter().enumerate() {
             if let Some(new_track) = ghosts.iter().position(|(k, _)| k == key) {
-                ids.insert((old.live.len() + track) as u32, (n_live + new_track) as u32);
+                ids.insert((old.live().len() + track) as u32, (n_live + new_track) as u32);
             }
         }
         let mut live: Vec<(LiveAgent, Body)> =
-            keep.iter().map(|&s| (old.live[s].clone(), old.bodies[old.live[s].id as usize].clone())).collect();
+            keep.iter().map(|&s| (old.live()[s].clone(), old.bodies()[old.live()[s].id as usize].clone())).collect();
         let mut new_setups: Vec<Setup> = keep.iter().map(|&s| setups[s].clone()).collect();
         let mut new_controllers: Vec<Box<dyn Controller>> =
             keep.iter().filter_map(|&s| controllers[s].take()).collect();
@@ -463,7 +470,7 @@ impl<'a> Room<'a> {
         }
         let rules = self.episode.config.rules;
         let world = World::resume(
-            Arc::clone(&old.map),
+            Arc::clone(old.map()),
             live,
             ghosts.iter().map(|(_, g)| Arc::clone(g)).collect(),
             tick,
@@ -502,7 +509,7 @@ impl<'a> Room<'a> {
         let round = self.round();
         let mut all: Option<(Vec<Recording>, Vec<AgentMetrics>)> = None;
         for slot in 0..self.players.len() {
-            let outcome = self.episode.world.live[slot].outcome;
+            let outcome = self.episode.world.live()[slot].outcome;
             if self.players[slot].reported || outcome.is_none() {
                 continue;
             }
@@ -517,7 +524,7 @@ impl<'a> Room<'a> {
             // Recordings are relative to the ghost round the player joined in.
             rec.start_tick = p.joined % round;
             let mut m = mets[slot].clone();
-            let end = self.episode.world.live[slot].end_tick.unwrap_or(tick);
+            let end = self.episode.world.live()[slot].end_tick.unwrap_or(tick);
             m.time_to_goal = (m.outcome == Outcome::Success).then(|| end.saturating_sub(p.joined) as f64 * DT);
             self.controllers[slot].end_episode(outcome.unwrap_or(Outcome::Timeout));
             let keep = match p.left {
@@ -554,19 +561,17 @@ impl<'a> Room<'a> {
 
     fn publish(&mut self, shared: &LiveRoom) {
         let round = self.round();
-        let ep = &mut self.episode;
+        let ep = &self.episode;
         // Frames, fuel logs and setups are the bulk of an episode and no view reads them.
-        let frames: Vec<(Vec<Frame>, Vec<u64>)> =
-            ep.world.live.iter_mut().map(|a| (std::mem::take(&mut a.frames), std::mem::take(&mut a.fuel))).collect();
-        let setups = std::mem::take(&mut ep.setups);
-        let mut copy = ep.clone();
-        for (a, (f, fuel)) in ep.world.live.iter_mut().zip(frames) {
-            a.frames = f;
-            a.fuel = fuel;
-        }
-        ep.setups = setups;
-        let tick = copy.world.tick;
-        copy.world.tick = tick % round;
+        let tick = ep.world.tick();
+        let mut copy = Episode {
+            world: ep.world.view(tick % round),
+            config: ep.config,
+            setups: Vec::new(),
+            scenario: ep.scenario.clone(),
+            seed: ep.seed,
+            events: ep.events.clone(),
+        };
         copy.config.time_limit = round;
         let players = self
             .players

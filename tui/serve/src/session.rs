@@ -566,7 +566,7 @@ fn view_snapshot(live: &mut Live, snap: &Snapshot, id: u64, room: &str, round: u
     });
     app.episode = snap.episode.clone();
     app.human = Some(me.slot);
-    let n = app.episode.world.bodies.len();
+    let n = app.episode.world.bodies().len();
     if live.generation != snap.generation || app.trails.len() != n {
         live.generation = snap.generation;
         app.trails = vec![VecDeque::new(); n];
