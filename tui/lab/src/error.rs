@@ -56,18 +56,9 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 sds_run::error_context!(Error);
 
-/// The shared library's own failures that the lab meets directly.
-macro_rules! via_run {
-    ($($t:ty),*) => {$(
-        impl From<$t> for Error {
-            fn from(e: $t) -> Self {
-                Error::Run(e.into())
-            }
-        }
-    )*};
-}
-
-via_run!(
+// The shared library's own failures that this crate meets directly.
+sds_run::from_via_run!(
+    Error::Run,
     sds_run::store::StoreError,
     sds_run::store::ReadError,
     sds_run::bounded::ReadError,

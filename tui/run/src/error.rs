@@ -94,3 +94,16 @@ macro_rules! bail {
         return Err(Error::Invalid(format!($($arg)*)))
     };
 }
+
+/// Implements `From<T> for $error` for each listed type by way of the `$error::$variant` that
+/// wraps [`Error`]: the crates built on `sds-run` meet its own error types directly too.
+#[macro_export]
+macro_rules! from_via_run {
+    ($error:ident :: $variant:ident, $($t:ty),* $(,)?) => {$(
+        impl From<$t> for $error {
+            fn from(e: $t) -> Self {
+                $error::$variant($crate::Error::from(e))
+            }
+        }
+    )*};
+}
