@@ -8,6 +8,10 @@
 //!
 //! The first ticks, while RRT* is still growing its tree, are left out: they time the global
 //! planner, which has its own benchmark; every later tick is one prediction plus one MPC solve.
+//!
+//! Beside the wall-clock times it prints the wasm fuel per tick (one unit per instruction the
+//! sandbox meters): unlike the times it does not move with what else runs on the machine, so it
+//! compares variants on a loaded one.
 
 #![expect(clippy::unwrap_used, reason = "a measurement program fails loudly")]
 
@@ -209,17 +213,22 @@ fn main() {
     wasm.init(&core_config(&params, &assets)).unwrap();
     let mut scene = Scene::new();
     let mut times = Vec::new();
+    let mut fuel = Vec::new();
     for tick in 0..WARMUP + ticks {
         let obs = scene.core(tick as u64);
         let t0 = Instant::now();
         let out = wasm.act(&obs).unwrap();
         if tick >= WARMUP {
             times.push(t0.elapsed().as_secs_f64() * 1e6);
+            fuel.push(out.fuel.unwrap_or(0) as f64 / 1e3);
         }
         let Action::Unicycle { v_p, v_r } = out.action else { panic!("unicycle action expected") };
         scene.advance((v_p, v_r));
     }
     let wasm_median = summary("wasm", times);
+    fuel.sort_by(f64::total_cmp);
+    let q = |f: f64| fuel[((fuel.len() - 1) as f64 * f).round() as usize];
+    println!("  fuel: median {:.0} k, p99 {:.0} k, max {:.0} k per tick", q(0.5), q(0.99), q(1.0));
 
     let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params, &assets)).unwrap();
     let mut scene = Scene::new();
