@@ -74,6 +74,17 @@ pub struct MpcConfig {
     pub proxemics: Option<Proxemics>,
     /// Replace a first action that leads into contact by the safest held primitive.
     pub safety_filter: bool,
+    /// Start the next tick from this tick's plan shifted by the one tick that passes, not from
+    /// the plan as it was.
+    pub warm_shift: bool,
+    /// Start the next tick's SCP with the trust region this tick's ended with (clamped), not
+    /// with `trust`.
+    pub warm_trust: bool,
+    /// Let clarabel rescale (equilibrate) each QP before solving it.
+    pub qp_equilibrate: bool,
+    /// Ticks between two ticks whose wall half-planes enter the QP (the first tick always
+    /// does); the merit still checks the wall margin at every tick.
+    pub wall_stride: usize,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -140,6 +151,10 @@ impl MpcConfig {
             separation: None,
             proxemics: None,
             safety_filter: false,
+            warm_shift: false,
+            warm_trust: false,
+            qp_equilibrate: true,
+            wall_stride: 1,
         }
     }
 
@@ -165,6 +180,15 @@ impl MpcConfig {
             }),
             proxemics: Some(Proxemics { weight: 0.5, front: 40.0, side: 24.0, back: 18.0 }),
             safety_filter: true,
+            // Chosen for the tick's cost on the validation rooms (docs/RESULTS.md, "A cheaper
+            // tick"): started from the last plan moved on by one tick and the trust region it
+            // ended with, three QPs did what four did from the unshifted plan; wall half-planes
+            // on every third tick and no equilibration make each QP smaller and cheaper.
+            iterations: 3,
+            warm_shift: true,
+            warm_trust: true,
+            qp_equilibrate: false,
+            wall_stride: 3,
             ..Self::faithful()
         }
     }
@@ -227,6 +251,8 @@ pub struct Mpc {
     /// Settings.
     pub cfg: MpcConfig,
     warm: Option<Vec<(f64, f64)>>,
+    /// The trust region the last tick's SCP ended with, when [`MpcConfig::warm_trust`] is on.
+    warm_trust: Option<f64>,
 }
 
 /// Everything about a plan's rollout the cost and its linearisation need.
@@ -263,6 +289,11 @@ const FILTER_TICKS: usize = 30;
 /// Predicted gap beyond contact, pixels, under which the safety filter steps in.
 const FILTER_GAP: f64 = 3.0;
 
+/// Bounds on a carried-over trust region, as multiples of [`MpcConfig::trust`].
+const WARM_TRUST_MIN: f64 = 0.25;
+/// See [`WARM_TRUST_MIN`].
+const WARM_TRUST_MAX: f64 = 2.0;
+
 /// κ·(d − d0) beyond which a collision sigmoid counts as zero (e^-36 ≈ 2e-16).
 const SIGMOID_REACH: f64 = 36.0;
 
@@ -279,12 +310,29 @@ fn sigmoid(q: f64, kappa: f64, d: f64, d0: f64) -> (f64, f64, f64) {
 impl Mpc {
     /// A controller with no warm start.
     pub fn new(cfg: MpcConfig) -> Self {
-        Self { cfg, warm: None }
+        Self { cfg, warm: None, warm_trust: None }
     }
 
     /// Forgets the warm start (after a replan or a jump).
     pub fn reset(&mut self) {
         self.warm = None;
+        self.warm_trust = None;
+    }
+
+    /// Keeps `plan` as the next tick's warm start: as it is, or (with
+    /// [`MpcConfig::warm_shift`]) moved on by the one tick that will have passed. Each step holds
+    /// its action for `step` ticks, so the next tick's step i covers `step − 1` ticks of this
+    /// plan's step i and one of step i + 1: their tick-weighted mean.
+    fn keep_warm(&mut self, plan: Vec<(f64, f64)>, trust: f64) {
+        self.warm = Some(if self.cfg.warm_shift { shift_one_tick(&plan, self.cfg.step) } else { plan });
+        if !self.cfg.warm_trust {
+            return;
+        }
+        // Where the last tick's steps were cut back (or grew), the next tick's problem is nearly
+        // the same one: start there instead of spending a rejected QP to find it again. Clamped
+        // so one bad tick cannot freeze the next, nor one good one overshoot.
+        let t0 = self.cfg.trust;
+        self.warm_trust = Some(trust.clamp(WARM_TRUST_MIN * t0, WARM_TRUST_MAX * t0));
     }
 
     fn ticks(&self) -> usize {
@@ -519,10 +567,11 @@ impl Mpc {
                 Some(d)
             };
             p.map.walls_near(q, 2.0 * p.radius + 30.0 / c.kappa.max(1e-3), &mut near);
+            let wall_rows = j.is_multiple_of(c.wall_stride.max(1)) || j + 1 == ro.pos.len();
             for &(_, w) in &near {
                 let d = sig_term(w, 2.0 * p.radius, &mut hess, &mut grad);
                 let d = d.unwrap_or(q.dist(w));
-                if d < p.radius + c.wall_margin + 12.0 && d > 1e-9 {
+                if wall_rows && d < p.radius + c.wall_margin + 12.0 && d > 1e-9 {
                     let row = -ro.along(j, (q - w) * (1.0 / d));
                     // nᵀ(q + Jδ − w) ≥ min(r + m, d): never closer than the margin, nor than now.
                     rows.push((row, d - (p.radius + c.wall_margin).min(d), None));
@@ -633,6 +682,7 @@ impl Mpc {
         let settings = DefaultSettings {
             verbose: false,
             max_iter: 40,
+            equilibrate_enable: c.qp_equilibrate,
             tol_gap_abs: 1e-6,
             tol_gap_rel: 1e-6,
             tol_feas: 1e-6,
@@ -677,7 +727,7 @@ impl Mpc {
             .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
             .expect("at least the heuristic candidate");
         let initial_violation = best.1;
-        let mut trust = self.cfg.trust;
+        let mut trust = self.warm_trust.take().unwrap_or(self.cfg.trust);
         let mut accepted = 0;
         let mut failed = false;
         for _ in 0..self.cfg.iterations {
@@ -709,7 +759,7 @@ impl Mpc {
         // A failed solve alone is no reason to brake: the starting plan may be perfectly safe.
         if failed && accepted == 0 && initial_violation > 0.0 && !self.cfg.safety_filter {
             let action = self.wall_guard(p, self.fallback(p));
-            self.warm = None;
+            self.reset();
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
             let cost = self.evaluate(p, &plan, &ro).cost;
@@ -720,7 +770,7 @@ impl Mpc {
         {
             // The plan is kept as the next warm start: the filter overrides one tick at a time.
             let action = self.wall_guard(p, action);
-            self.warm = Some(u);
+            self.keep_warm(u, trust);
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
             let cost = self.evaluate(p, &plan, &ro).cost;
@@ -728,7 +778,7 @@ impl Mpc {
         }
         let ro = self.rollout(p.state, &u, false);
         let cost = self.evaluate(p, &u, &ro).cost;
-        self.warm = Some(u.clone());
+        self.keep_warm(u.clone(), trust);
         let action = self.wall_guard(p, u[0]);
         MpcOutput { action, plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted } }
     }
@@ -821,6 +871,20 @@ impl Mpc {
         let v = if turn.abs() > 90.0 && d < p.radius + self.cfg.wall_margin + 2.0 { -0.5 } else { 0.0 };
         (v, turn.clamp(-ACTION_LIMIT, ACTION_LIMIT))
     }
+}
+
+/// `plan` (one action per step of `step` ticks) as seen one tick later: each step's action is
+/// the tick-weighted mean of the `step − 1` ticks left of it and the first tick of the next
+/// step; the last step repeats.
+pub fn shift_one_tick(plan: &[(f64, f64)], step: usize) -> Vec<(f64, f64)> {
+    let k = step.max(1) as f64;
+    let last = plan.len().saturating_sub(1);
+    (0..plan.len())
+        .map(|i| {
+            let (a, b) = (plan[i], plan[(i + 1).min(last)]);
+            (a.0 + (b.0 - a.0) / k, a.1 + (b.1 - a.1) / k)
+        })
+        .collect()
 }
 
 trait MaxDistOr {

@@ -1,11 +1,12 @@
 //! Property tests of the planners: collision-free RRT* paths, monotone path length in the
-//! iteration count, MPC actions inside the bounds, an MPC that never steers into a wall, and a
+//! iteration count, MPC actions inside the bounds, an MPC that never steers into a wall, a
 //! social preset that never ends a tick inside a wall nor starts a contact with walkers whose
-//! constant velocity it forecasts exactly.
+//! constant velocity it forecasts exactly, and a warm start shifted by one tick that keeps the
+//! plan's motion and its bits.
 
 use proptest::prelude::*;
 use sds_planning::geometry::{path_length, three_rooms};
-use sds_planning::mpc::{reference_along, unicycle_tick};
+use sds_planning::mpc::{reference_along, shift_one_tick, unicycle_tick};
 use sds_planning::{
     Mpc, MpcConfig, MpcProblem, Obstacles, P2, Prediction, Rect, RrtConfig, State, rrt_star, visibility,
 };
@@ -245,4 +246,64 @@ fn rrt_star_2000_iterations_on_three_rooms_is_within_5_percent_of_the_shortest_p
         .collect();
     ratios.sort_by(f64::total_cmp);
     assert!(ratios[7] <= 1.05, "median ratio {}: {ratios:?}", ratios[7]);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// A plan shifted by one tick moves as the old one does from its second tick on: summed over
+    /// every tick but the last step's, the shifted plan's actions equal the old plan's one tick
+    /// later (each step is the tick-weighted mean of what it covers).
+    #[test]
+    fn a_plan_shifted_by_one_tick_holds_the_same_actions_one_tick_later(
+        plan in prop::collection::vec((-2f64..2.0, -2f64..2.0), 1..12), step in 1usize..13,
+    ) {
+        let shifted = shift_one_tick(&plan, step);
+        prop_assert_eq!(shifted.len(), plan.len());
+        let at = |u: &[(f64, f64)], j: usize| u[(j / step).min(u.len() - 1)];
+        let ticks = (plan.len() - 1) * step;
+        let (mut new, mut old) = ((0.0, 0.0), (0.0, 0.0));
+        for j in 0..ticks {
+            let (a, b) = (at(&shifted, j), at(&plan, j + 1));
+            new = (new.0 + a.0, new.1 + a.1);
+            old = (old.0 + b.0, old.1 + b.1);
+        }
+        prop_assert!((new.0 - old.0).abs() < 1e-9 && (new.1 - old.1).abs() < 1e-9, "{new:?} against {old:?}");
+        prop_assert_eq!(shifted.last(), plan.last());
+    }
+}
+
+#[test]
+fn with_one_tick_per_step_the_shift_is_exact() {
+    let plan = [(1.0, 0.5), (2.0, -1.0), (0.0, 2.0)];
+    assert_eq!(shift_one_tick(&plan, 1), vec![(2.0, -1.0), (0.0, 2.0), (0.0, 2.0)]);
+}
+
+/// Runs the social preset with both warm starts for `ticks` closed-loop ticks among walkers and
+/// returns every action, bit for bit.
+fn warm_run(ticks: usize) -> Vec<(u64, u64)> {
+    let map = rooms(15.0);
+    let cfg = MpcConfig { warm_shift: true, warm_trust: true, ..MpcConfig::social() };
+    let mut mpc = Mpc::new(cfg);
+    let path = vec![P2::new(100.0, 150.0), P2::new(150.0, 500.0)];
+    let (mut s, mut last, mut cursor) = (State { x: 100.0, y: 150.0, theta: 90.0 }, (0.0, 0.0), 0);
+    let mut others =
+        vec![(State { x: 110.0, y: 260.0, theta: -90.0 }, 1.0), (State { x: 60.0, y: 220.0, theta: 0.0 }, 1.2)];
+    let mut out = Vec::new();
+    for _ in 0..ticks {
+        let o = social_tick(&mut mpc, &map, &path, &mut cursor, s, last, &others);
+        last = o.action;
+        s = unicycle_tick(s, o.action.0, o.action.1);
+        for w in &mut others {
+            w.0 = unicycle_tick(w.0, w.1, 0.0);
+        }
+        out.push((o.action.0.to_bits(), o.action.1.to_bits()));
+    }
+    out
+}
+
+#[test]
+fn warm_starts_across_ticks_keep_the_planner_deterministic() {
+    // The carried plan and trust region are state, not a clock: two runs agree to the bit.
+    assert_eq!(warm_run(60), warm_run(60));
 }

@@ -18,7 +18,10 @@
 //! `safety_filter` (`true`/`false`), `reference_gap` (px beyond contact that reference points are
 //! moved off a predicted neighbour, 12; 0 leaves them on the path) and `standing_speed` (px/tick
 //! below which a neighbour counts as standing and the global path is replanned round them when
-//! they block it, 0.2; 0 never does);
+//! they block it, 0.2; 0 never does); the SCP's `warm_shift` (start each tick from the last
+//! plan moved on by one tick), `warm_trust` (and from the trust region the last tick ended
+//! with), `wall_stride` (ticks between two ticks whose wall half-planes enter the QP) and
+//! `qp_equilibrate` (clarabel rescales each QP);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -163,6 +166,10 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         separation,
         proxemics,
         safety_filter: param(config, "safety_filter", d.safety_filter)?,
+        warm_shift: param(config, "warm_shift", d.warm_shift)?,
+        warm_trust: param(config, "warm_trust", d.warm_trust)?,
+        qp_equilibrate: param(config, "qp_equilibrate", d.qp_equilibrate)?,
+        wall_stride: count(config, "wall_stride", d.wall_stride, 1)?,
     })
 }
 

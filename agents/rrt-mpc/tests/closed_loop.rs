@@ -197,6 +197,8 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
             "parameter `horizon`: 60 steps × 6 ticks = 360 ticks is longer than the `cv` forecast of 300 ticks",
         ),
         ("margin", "-2", "parameter `margin`: -2 must be a finite number at least 0"),
+        ("wall_stride", "0", "parameter `wall_stride`: 0 must be at least 1"),
+        ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
     ] {
         let err = RrtMpc::init(config(0, green(), &[(key, value)])).err();
         assert_eq!(err.as_deref(), Some(says), "{key} = {value}");
