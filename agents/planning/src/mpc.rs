@@ -15,6 +15,11 @@
 //! asymmetric proxemic Gaussian cost (wider in the other's direction of travel), stop and
 //! reverse plans among the SCP's starts (yielding is a legal action), and a safety filter that
 //! replaces a first action leading into contact by the safest of a few held primitives.
+//!
+//! Ticks follow one another closely, so each starts where the last one ended: from its plan
+//! (in the social preset shifted by the tick that has passed) among the SCP's starting plans, and
+//! in the social preset from the trust region it ended with, whichever start wins. That is what
+//! lets the social preset stop at three QPs a tick (docs/DESIGN.md, "A cheaper tick").
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
