@@ -16,10 +16,10 @@
 //! reverse plans among the SCP's starts (yielding is a legal action), and a safety filter that
 //! replaces a first action leading into contact by the safest of a few held primitives.
 //!
-//! Ticks follow one another closely, so each starts where the last one ended: from its plan
-//! (in the social preset shifted by the tick that has passed) among the SCP's starting plans, and
-//! in the social preset from the trust region it ended with, whichever start wins. That is what
-//! lets the social preset stop at three QPs a tick (docs/DESIGN.md, "A cheaper tick").
+//! Ticks follow one another closely, so each starts where the last one ended: its plan is among
+//! the SCP's starting plans, as it was or (`warm_shift`) shifted by the tick that has passed, and
+//! (`warm_trust`) the SCP may start from the trust region it ended with, whichever start wins;
+//! both are off by default (docs/DESIGN.md, "A cheaper tick").
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
@@ -186,12 +186,12 @@ impl MpcConfig {
             proxemics: Some(Proxemics { weight: 0.5, front: 40.0, side: 24.0, back: 18.0 }),
             safety_filter: true,
             // Chosen for the tick's cost on the validation rooms (docs/RESULTS.md, "A cheaper
-            // tick"): started from the last plan moved on by one tick and the trust region it
-            // ended with, three QPs did what four did from the unshifted plan; wall half-planes
-            // on every third tick and no equilibration make each QP smaller and cheaper.
-            iterations: 3,
-            warm_shift: true,
-            warm_trust: true,
+            // tick"): wall half-planes on every third tick and no equilibration make each QP
+            // smaller and cheaper at no measurable cost. The warm starts across ticks stay off:
+            // with three QPs they matched four on the sparser rooms, but on the denser ones they
+            // cost 1.5 s to the goal even with four.
+            warm_shift: false,
+            warm_trust: false,
             qp_equilibrate: false,
             wall_stride: 3,
             ..Self::faithful()
