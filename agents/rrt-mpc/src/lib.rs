@@ -6,7 +6,7 @@
 //! exceeds its fuel budget; the config carries no spawn pose, so even the first plan starts in
 //! the first `act`, and the agent stands until it is ready (a fraction of a second).
 //!
-//! Parameters (all optional): `preset` (`social`, the default, or `faithful`, the paper's T = 5,
+//! Parameters (all optional; a name not in [`PARAMETERS`] refuses to play): `preset` (`social`, the default, or `faithful`, the paper's T = 5,
 //! κ = 1, Q_c = 5 with sigmoid costs only), which sets every MPC default below; `iterations`
 //! (2000), `rrt_per_tick` (300), `horizon` (MPC steps: social 10, faithful 5), `step` (ticks per
 //! MPC step: 6, 12), `q_c` (5), `kappa` (1), `w_track`, `w_smooth`, `w_effort`, `wall_margin`
@@ -476,10 +476,50 @@ fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
     }
 }
 
+/// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
+/// newer build knows) is an error naming it instead of a default silently kept.
+pub const PARAMETERS: [&str; 32] = [
+    "clearance",
+    "growth",
+    "horizon",
+    "iterations",
+    "kappa",
+    "margin",
+    "max_agents",
+    "predictor",
+    "preset",
+    "proxemic_back",
+    "proxemic_front",
+    "proxemic_side",
+    "proxemic_weight",
+    "q_c",
+    "qp_equilibrate",
+    "reference_gap",
+    "rnn_refresh",
+    "rrt_per_tick",
+    "safety_filter",
+    "slack_weight",
+    "sqp",
+    "standing_margin",
+    "standing_speed",
+    "step",
+    "w_effort",
+    "w_smooth",
+    "w_track",
+    "walking_speed",
+    "wall_margin",
+    "wall_stride",
+    "warm_shift",
+    "warm_trust",
+];
+
 impl Agent for RrtMpc {
     fn init(config: Config) -> Result<Self, String> {
         if !matches!(config.kinematics, Kinematics::Unicycle) {
             return Err("rrt-mpc drives a unicycle; grid kinematics is not supported".into());
+        }
+        if let Some((key, _)) = config.params.iter().find(|(k, _)| !PARAMETERS.contains(&k.as_str())) {
+            return Err(format!("unknown parameter `{key}`; rrt-mpc reads: {}", PARAMETERS.join(", ")));
         }
         let (predictor, history_ticks, forecast) = predictor_from_config(&config)?;
         let mpc_cfg = mpc_config(&config, forecast, predictor.name())?;

@@ -178,6 +178,31 @@ fn walks_round_a_standing_agent_on_the_straight_line() {
 }
 
 #[test]
+fn an_unknown_parameter_refuses_to_play_naming_it() {
+    let err = RrtMpc::init(config(0, green(), &[("wall_strid", "3")])).err().unwrap_or_default();
+    assert!(err.starts_with("unknown parameter `wall_strid`; rrt-mpc reads: clearance, growth,"), "{err}");
+}
+
+/// The list of known parameters is the list the code reads: every `"name"` passed to the
+/// parameter readers in the source, no more and no fewer.
+#[test]
+fn the_known_parameters_are_exactly_those_the_code_reads() {
+    let source = include_str!("../src/lib.rs");
+    let mut read: Vec<&str> = Vec::new();
+    for pattern in ["(config, \"", "(&config, \"", "config.param(\""] {
+        for (i, _) in source.match_indices(pattern) {
+            let rest = &source[i + pattern.len()..];
+            read.push(&rest[..rest.find('"').unwrap_or(0)]);
+        }
+    }
+    read.sort_unstable();
+    read.dedup();
+    let mut known = sds_rrt_mpc::PARAMETERS.to_vec();
+    known.sort_unstable();
+    assert_eq!(read, known);
+}
+
+#[test]
 fn unknown_predictor_refuses_to_play() {
     let err = RrtMpc::init(config(0, green(), &[("predictor", "crystal-ball")])).err();
     assert_eq!(err.as_deref(), Some("parameter `predictor`: unknown predictor `crystal-ball`; known: cv, rnn, oracle"));
