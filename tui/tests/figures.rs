@@ -1,8 +1,6 @@
 //! A sample of docs/RESULTS.md's figures, rerun and compared byte for byte with the outputs the
 //! build before the crate split wrote (`tests/data/figures/`, made by `docs/tools/figures.sh`).
 
-#![expect(clippy::unwrap_used, reason = "test helpers fail loudly on unexpected errors")]
-
 use std::path::Path;
 use std::process::Command;
 
