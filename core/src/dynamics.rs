@@ -249,15 +249,7 @@ pub fn validate_action(action: Action, kinematics: Kinematics) -> Result<Action,
     }
 }
 
-/// Wraps an angle in degrees into [-180, 180).
-pub fn wrap_degrees(theta: f64) -> f64 {
-    if (-180.0..180.0).contains(&theta) {
-        return theta;
-    }
-    let wrapped = (theta + 180.0).rem_euclid(360.0) - 180.0;
-    // rem_euclid can round up to exactly 360 for tiny negative inputs.
-    if wrapped >= 180.0 { wrapped - 360.0 } else { wrapped }
-}
+pub use sds_kernel::wrap_degrees;
 
 /// Ticks a grid move of `step` px lasts: `ceil(step / GRID_SPEED)`, at least one.
 pub fn grid_move_ticks(step: f64) -> u32 {
@@ -293,9 +285,8 @@ pub fn free_motion_tick(pose: Pose, action: Action, kinematics: Kinematics, k: u
 pub fn free_motion(pose: Pose, action: Action, kinematics: Kinematics) -> (Vec2, f64) {
     match (action, kinematics) {
         (Action::Unicycle { v_p, v_r }, _) => {
-            let rad = pose.theta.to_radians();
-            let delta = Vec2::new(v_p * libm::cos(rad), v_p * libm::sin(rad));
-            (delta, wrap_degrees(pose.theta + v_r))
+            let ((dx, dy), theta) = sds_kernel::unicycle_step(pose.theta, v_p, v_r);
+            (Vec2::new(dx, dy), theta)
         }
         (Action::Grid(m), Kinematics::Grid { step }) => (m.delta() * step, m.heading()),
         (Action::Grid(m), Kinematics::Unicycle) => (m.delta(), m.heading()),
@@ -306,15 +297,6 @@ pub fn free_motion(pose: Pose, action: Action, kinematics: Kinematics) -> (Vec2,
 mod tests {
     use super::*;
     use proptest::prelude::*;
-
-    #[test]
-    fn wrap_keeps_range() {
-        assert_eq!(wrap_degrees(180.0), -180.0);
-        assert_eq!(wrap_degrees(-180.0), -180.0);
-        assert_eq!(wrap_degrees(190.0), -170.0);
-        assert_eq!(wrap_degrees(-190.0), 170.0);
-        assert_eq!(wrap_degrees(720.0), 0.0);
-    }
 
     #[test]
     fn a_grid_move_takes_ceil_step_over_two_ticks() {
@@ -342,12 +324,6 @@ mod tests {
     }
 
     proptest! {
-        #[test]
-        fn wrap_is_in_range(theta in -1e6f64..1e6) {
-            let w = wrap_degrees(theta);
-            prop_assert!((-180.0..180.0).contains(&w), "{theta} -> {w}");
-        }
-
         #[test]
         fn a_grid_move_never_exceeds_the_speed_limit_and_adds_up_to_its_step(step in 0.1f64..100.0) {
             let n = grid_move_ticks(step);

@@ -3,64 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Vec2;
-use crate::map::GemColor;
 
-/// The five goals of the paper, plus a bare target point for research scenarios.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum GoalKind {
-    /// Reach the blue gem.
-    BlueGem,
-    /// Reach the green gem.
-    GreenGem,
-    /// Reach the red gem.
-    RedGem,
-    /// Hold a spot far from everyone for a while.
-    Isolate,
-    /// Stay close to someone, without touching, for a while.
-    Socialize,
-    /// Reach a point given in the scenario.
-    Point,
-}
-
-impl GoalKind {
-    /// The goals a player can be handed at random, as in the paper's game.
-    pub const SOCIAL: [GoalKind; 5] =
-        [GoalKind::BlueGem, GoalKind::GreenGem, GoalKind::RedGem, GoalKind::Isolate, GoalKind::Socialize];
-
-    /// Kebab-case name, as in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            GoalKind::BlueGem => "blue-gem",
-            GoalKind::GreenGem => "green-gem",
-            GoalKind::RedGem => "red-gem",
-            GoalKind::Isolate => "isolate",
-            GoalKind::Socialize => "socialize",
-            GoalKind::Point => "point",
-        }
-    }
-
-    /// Parses a kebab-case goal name.
-    pub fn from_name(name: &str) -> Option<GoalKind> {
-        GoalKind::SOCIAL.into_iter().chain([GoalKind::Point]).find(|g| g.name() == name)
-    }
-
-    /// The gem colour this goal is about, if it is a gem goal.
-    pub fn gem(self) -> Option<GemColor> {
-        match self {
-            GoalKind::BlueGem => Some(GemColor::Blue),
-            GoalKind::GreenGem => Some(GemColor::Green),
-            GoalKind::RedGem => Some(GemColor::Red),
-            _ => None,
-        }
-    }
-}
-
-impl std::fmt::Display for GoalKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+pub use sds_kernel::GoalKind;
 
 /// A goal with its target position, where it has one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -60,28 +60,7 @@ impl Rect {
     }
 }
 
-/// Gem colours, the paper's three resources.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum GemColor {
-    /// Blue gem.
-    Blue,
-    /// Green gem.
-    Green,
-    /// Red gem.
-    Red,
-}
-
-impl GemColor {
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            GemColor::Blue => "blue",
-            GemColor::Green => "green",
-            GemColor::Red => "red",
-        }
-    }
-}
+pub use sds_kernel::GemColor;
 
 /// A gem on the map.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

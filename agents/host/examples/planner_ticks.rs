@@ -24,8 +24,7 @@ use sds_core::map::{Gem, GemColor, Map, Rect};
 use sds_host::{Host, HostConfig, Limits};
 use sds_sdk::Agent;
 
-const WALLS: [(f64, f64, f64, f64); 3] =
-    [(0.0, 290.0, 240.0, 20.0), (360.0, 290.0, 240.0, 20.0), (290.0, 0.0, 20.0, 310.0)];
+use sds_sdk::kernel::world::WALLS;
 const GEM: (f64, f64) = (150.0, 500.0);
 const WARMUP: usize = 60;
 const GOALS: [GoalKind; 5] =
@@ -62,8 +61,8 @@ impl Scene {
 
     fn advance(&mut self, (v, w): (f64, f64)) {
         let tick = |(x, y, t): (f64, f64, f64), v: f64, w: f64| {
-            let (s, c) = t.to_radians().sin_cos();
-            (x + v * c, y + v * s, (t + w + 180.0).rem_euclid(360.0) - 180.0)
+            let ((dx, dy), _) = sds_sdk::kernel::unicycle_step(t, v, w);
+            (x + dx, y + dy, sds_sdk::kernel::wrap_degrees_rounding(t + w))
         };
         self.me = tick(self.me, v, w);
         self.last = (v, w);
@@ -133,7 +132,7 @@ fn core_config(params: &[(String, String)], assets: &[(String, Vec<u8>)]) -> Age
         map: Map::new(
             600.0,
             600.0,
-            WALLS.iter().map(|&(x, y, w, h)| Rect::from_xywh(x, y, w, h)).collect(),
+            WALLS.iter().map(|&[x, y, w, h]| Rect::from_xywh(x, y, w, h)).collect(),
             vec![Gem { color: GemColor::Green, position: Vec2::new(GEM.0, GEM.1), radius: 8.0 }],
             Vec::new(),
         ),
@@ -148,7 +147,7 @@ fn core_config(params: &[(String, String)], assets: &[(String, Vec<u8>)]) -> Age
 
 fn sdk_config(params: &[(String, String)], assets: &[(String, Vec<u8>)]) -> sds_sdk::Config {
     let rules = GoalRules::default();
-    let rect = |&(x, y, w, h): &(f64, f64, f64, f64)| sds_sdk::Rect {
+    let rect = |&[x, y, w, h]: &[f64; 4]| sds_sdk::Rect {
         min: sds_sdk::Vec2::new(x, y),
         max: sds_sdk::Vec2::new(x + w, y + h),
     };

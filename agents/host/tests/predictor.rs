@@ -11,7 +11,7 @@ use sds_core::episode::Episode;
 use sds_core::goal::GoalKind;
 use sds_core::scenario::parse_scenario;
 use sds_host::{Host, HostConfig, Limits};
-use sds_planning::{History, P2, Predictor, Seen, SocialGoal, State};
+use sds_planning::{History, P2, Predictor, Seen, State};
 use sds_predictor::{FeatureConfig, GoalScope, ModelSet, PredictorModel, RnnPredictor};
 
 const SCENARIO: &str = r#"
@@ -62,8 +62,8 @@ fn unicycle(a: Option<Action>) -> Option<(f64, f64)> {
     }
 }
 
-fn social(kind: GoalKind) -> Option<SocialGoal> {
-    SocialGoal::ALL.into_iter().find(|g| g.name() == kind.name())
+fn social(kind: GoalKind) -> Option<GoalKind> {
+    GoalKind::SOCIAL.into_iter().find(|g| g.name() == kind.name())
 }
 
 /// What `rrt-mpc` records of one observation, rebuilt here from the host's side.

@@ -109,15 +109,8 @@ impl Rect {
 
 /// The three-rooms map of the paper as `(width, height, walls)`, for tests and benchmarks.
 pub fn three_rooms() -> (f64, f64, Vec<Rect>) {
-    (
-        600.0,
-        600.0,
-        vec![
-            Rect::from_xywh(0.0, 290.0, 240.0, 20.0),
-            Rect::from_xywh(360.0, 290.0, 240.0, 20.0),
-            Rect::from_xywh(290.0, 0.0, 20.0, 310.0),
-        ],
-    )
+    use sds_kernel::world;
+    (world::WIDTH, world::HEIGHT, world::WALLS.iter().map(|&[x, y, w, h]| Rect::from_xywh(x, y, w, h)).collect())
 }
 
 /// The static map as the planner sees it: walls grown by a clearance, and bounds shrunk by it.

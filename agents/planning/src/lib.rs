@@ -16,5 +16,5 @@ pub mod visibility;
 pub use geometry::{Obstacles, P2, Rect};
 pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, Proxemics, Separation, State};
 pub use oracle::Oracle;
-pub use predict::{ConstantVelocity, History, Prediction, Predictor, Seen, SocialGoal, predictor_by_name};
+pub use predict::{ConstantVelocity, GoalKind, History, Prediction, Predictor, Seen, predictor_by_name};
 pub use rrt_star::{RrtConfig, RrtPath, RrtStar};

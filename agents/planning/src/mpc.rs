@@ -44,8 +44,8 @@ pub const ACTION_LIMIT: f64 = 2.0;
 
 /// One tick of eq. 6: move along the old heading, then turn.
 pub fn unicycle_tick(s: State, v_p: f64, v_r: f64) -> State {
-    let (sin, cos) = s.theta.to_radians().sin_cos();
-    State { x: s.x + v_p * cos, y: s.y + v_p * sin, theta: wrap_degrees(s.theta + v_r) }
+    let ((dx, dy), _) = sds_kernel::unicycle_step(s.theta, v_p, v_r);
+    State { x: s.x + dx, y: s.y + dy, theta: wrap_degrees(s.theta + v_r) }
 }
 
 /// MPC settings; the defaults are the paper's T = 5, Q_c = 5, κ = 1.

@@ -16,50 +16,12 @@ pub struct Seen {
     /// Disc radius.
     pub radius: f64,
     /// The agent's social goal, where the observation reveals it.
-    pub goal: Option<SocialGoal>,
+    pub goal: Option<GoalKind>,
 }
 
-/// The social goals a learned predictor can condition on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum SocialGoal {
-    /// Heading for the blue gem.
-    BlueGem,
-    /// Heading for the green gem.
-    GreenGem,
-    /// Heading for the red gem.
-    RedGem,
-    /// Keeping away from everyone.
-    Isolate,
-    /// Joining others.
-    Socialize,
-}
-
-impl SocialGoal {
-    /// Every goal, in one-hot order.
-    pub const ALL: [SocialGoal; 5] =
-        [SocialGoal::BlueGem, SocialGoal::GreenGem, SocialGoal::RedGem, SocialGoal::Isolate, SocialGoal::Socialize];
-
-    /// Position in [`SocialGoal::ALL`], the one-hot index.
-    pub fn index(self) -> usize {
-        self as usize
-    }
-
-    /// The scenario spelling (`blue-gem`, ..., `socialize`).
-    pub fn name(self) -> &'static str {
-        match self {
-            SocialGoal::BlueGem => "blue-gem",
-            SocialGoal::GreenGem => "green-gem",
-            SocialGoal::RedGem => "red-gem",
-            SocialGoal::Isolate => "isolate",
-            SocialGoal::Socialize => "socialize",
-        }
-    }
-
-    /// The goal spelled `name`, if any.
-    pub fn from_name(name: &str) -> Option<SocialGoal> {
-        SocialGoal::ALL.into_iter().find(|g| g.name() == name)
-    }
-}
+/// The goal vocabulary, shared with the simulator; a predictor conditions on the five social
+/// goals ([`GoalKind::SOCIAL`]), and a point goal is seen as none.
+pub use sds_kernel::GoalKind;
 
 /// What has been seen of each other agent, newest last, a bounded window per agent.
 #[derive(Debug, Clone, Default)]
@@ -201,10 +163,9 @@ pub fn rollout(state: State, actions: &[(f64, f64)]) -> Vec<P2> {
         .collect()
 }
 
-/// Wraps degrees into [-180, 180).
-pub fn wrap_degrees(a: f64) -> f64 {
-    (a + 180.0).rem_euclid(360.0) - 180.0
-}
+/// The planners' angle wrap: the rounding one they were tuned and measured with (the kernel
+/// says why it is not the exact one yet).
+pub use sds_kernel::wrap_degrees_rounding as wrap_degrees;
 
 /// The predictor called `name` (`cv`); `None` for an unknown name.
 pub fn predictor_by_name(name: &str) -> Option<Box<dyn Predictor>> {

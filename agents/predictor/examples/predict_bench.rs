@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use sds_planning::predict::{History, Predictor};
-use sds_planning::{Seen, SocialGoal, State};
+use sds_planning::{GoalKind, Seen, State};
 use sds_predictor::features::FeatureConfig;
 use sds_predictor::model::{GoalScope, PredictorModel};
 use sds_predictor::rnn::{ModelSet, RnnPredictor};
@@ -15,7 +15,7 @@ fn main() {
     let observe = |t: u64, h: &mut History| {
         let s = |i: u32| {
             let a = f64::from(i) * 0.5 + t as f64 * 0.01;
-            let goal = Some(SocialGoal::ALL[i as usize % 5]);
+            let goal = Some(GoalKind::SOCIAL[i as usize % 5]);
             Seen {
                 tick: t,
                 state: State { x: 300.0 + 150.0 * a.cos(), y: 300.0 + 150.0 * a.sin(), theta: 0.0 },

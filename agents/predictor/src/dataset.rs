@@ -17,7 +17,6 @@
 use sds_core::dynamics::Action;
 use sds_core::goal::GoalKind;
 use sds_core::recording::Recording;
-use sds_planning::SocialGoal;
 
 use crate::features::{FeatureConfig, Neighbour, TrackPoint, action_of, append_onehot, point_at, targets, window};
 
@@ -37,15 +36,8 @@ impl Default for DatasetConfig {
 }
 
 /// The social goal of a recorded goal kind; a point goal has none.
-pub fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
-    match kind {
-        GoalKind::BlueGem => Some(SocialGoal::BlueGem),
-        GoalKind::GreenGem => Some(SocialGoal::GreenGem),
-        GoalKind::RedGem => Some(SocialGoal::RedGem),
-        GoalKind::Isolate => Some(SocialGoal::Isolate),
-        GoalKind::Socialize => Some(SocialGoal::Socialize),
-        GoalKind::Point => None,
-    }
+pub fn social_goal(kind: GoalKind) -> Option<GoalKind> {
+    kind.social_index().map(|_| kind)
 }
 
 /// A recording as a neutral track: the pose of each frame and the action that led to it.
@@ -79,7 +71,7 @@ pub struct Dataset {
     /// `len() × outputs()` floats (eq. 11 layout).
     pub targets: Vec<f32>,
     /// Each sample's goal.
-    pub goals: Vec<SocialGoal>,
+    pub goals: Vec<GoalKind>,
     /// The pose `(x, y, θ°)` at the sample tick.
     pub starts: Vec<(f64, f64, f64)>,
     /// The action that led to that pose (what constant velocity keeps).
@@ -190,15 +182,15 @@ impl Dataset {
     }
 
     /// The samples of one goal (all samples for `None`).
-    pub fn for_goal(&self, goal: Option<SocialGoal>) -> Dataset {
+    pub fn for_goal(&self, goal: Option<GoalKind>) -> Dataset {
         self.select(|i| goal.is_none_or(|g| self.goals[i] == g))
     }
 
     /// Samples per goal, in one-hot order.
     pub fn goal_counts(&self) -> [usize; 5] {
         let mut c = [0; 5];
-        for g in &self.goals {
-            c[g.index()] += 1;
+        for i in self.goals.iter().filter_map(|g| g.social_index()) {
+            c[i] += 1;
         }
         c
     }

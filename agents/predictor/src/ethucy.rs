@@ -25,7 +25,7 @@ use sds_core::ethucy::{EthUcyError, ImportConfig, Scene, TICKS_PER_STEP, import,
 use sds_core::map::Map;
 use sds_core::recording::Recording;
 use sds_planning::predict::rollout;
-use sds_planning::{SocialGoal, State};
+use sds_planning::{GoalKind, State};
 
 use crate::dataset::{Dataset, track_from_recording};
 pub use crate::features::arc_action;
@@ -310,7 +310,7 @@ pub fn dataset(sd: &SceneData, samples: &[Sample], f: &FeatureConfig, baseline: 
             continue;
         }
         out.targets.extend_from_slice(&y);
-        out.goals.push(SocialGoal::ALL[s.goal_class]);
+        out.goals.push(GoalKind::SOCIAL[s.goal_class]);
         out.starts.push((track[k].x, track[k].y, track[k].theta));
         out.last_actions.push(action_of(track, k));
         out.room_of.push(0);
@@ -327,7 +327,7 @@ pub fn model_predictions(model: &PredictorModel, sd: &SceneData, samples: &[Samp
     for (i, s) in samples.iter().enumerate() {
         let Some(r) = s.recording else { continue };
         let t = tick_of(sd, s.frames[OBS - 1]);
-        let goal = f.goal_onehot.then(|| SocialGoal::ALL[s.goal_class]);
+        let goal = f.goal_onehot.then(|| GoalKind::SOCIAL[s.goal_class]);
         if window(&f, t, &sd.tracks[r], &neighbours(sd, r), goal, &mut windows) {
             served.push(i);
             let track = &sd.tracks[r];

@@ -10,7 +10,7 @@
 //! planner would.
 
 use sds_planning::predict::rollout;
-use sds_planning::{SocialGoal, State};
+use sds_planning::{GoalKind, State};
 use serde::Serialize;
 
 use crate::dataset::Dataset;
@@ -87,7 +87,7 @@ pub fn evaluate(models: &ModelSet, data: &Dataset) -> EvalTable {
     let n = data.len();
     // Network predictions, grouped by the model each goal uses, in batches.
     let mut predicted: Vec<Option<Vec<(f64, f64)>>> = vec![None; n];
-    for goal in SocialGoal::ALL {
+    for goal in GoalKind::SOCIAL {
         let Some(model) = models.model_for(goal) else { continue };
         let mf = model.features();
         if mf.base() != f {
@@ -110,7 +110,7 @@ pub fn evaluate(models: &ModelSet, data: &Dataset) -> EvalTable {
             Some(a) => (errors(data, i, a), 1),
             None => (e_cv, 0),
         };
-        for slot in [data.goals[i].index(), 5] {
+        for slot in data.goals[i].social_index().into_iter().chain([5]) {
             let s = &mut sums[slot];
             s.n += 1;
             s.predicted += hit;
@@ -129,7 +129,7 @@ pub fn evaluate(models: &ModelSet, data: &Dataset) -> EvalTable {
         .enumerate()
         .filter(|(slot, s)| s.n > 0 || *slot == 5)
         .map(|(slot, s)| EvalRow {
-            goal: if slot < 5 { SocialGoal::ALL[slot].name().to_string() } else { "all".to_string() },
+            goal: if slot < 5 { GoalKind::SOCIAL[slot].name().to_string() } else { "all".to_string() },
             samples: s.n,
             predicted: s.predicted,
             model: metrics(s.model, s.n),

@@ -38,7 +38,7 @@
 
 use sds_planning::mpc::unicycle_tick;
 use sds_planning::predict::wrap_degrees;
-use sds_planning::{Seen, SocialGoal, State};
+use sds_planning::{GoalKind, Seen, State};
 use serde::{Deserialize, Serialize};
 
 /// Version of the feature definition; a model trained on another version is refused.
@@ -48,7 +48,7 @@ pub const FEATURE_VERSION: u32 = 1;
 pub const FAR: (f32, f32) = (600.0, 600.0);
 
 /// Number of social goals in the one-hot.
-pub const GOALS: usize = SocialGoal::ALL.len();
+pub const GOALS: usize = GoalKind::SOCIAL.len();
 
 /// Features of the target agent itself per step (eq. 9).
 pub const AGENT_FEATURES: usize = 6;
@@ -216,7 +216,7 @@ pub fn window(
     tick: u64,
     target: &[TrackPoint],
     candidates: &[Neighbour<'_>],
-    goal: Option<SocialGoal>,
+    goal: Option<GoalKind>,
     out: &mut Vec<f32>,
 ) -> bool {
     let Some(last) = at_or_before(target, tick) else { return false };
@@ -307,14 +307,14 @@ pub fn baseline_actions(cfg: &FeatureConfig, tick: u64, target: &[TrackPoint]) -
 }
 
 /// Appends the five-way one-hot of `goal` (zeros when unknown).
-fn push_onehot(goal: Option<SocialGoal>, out: &mut Vec<f32>) {
-    for g in SocialGoal::ALL {
+fn push_onehot(goal: Option<GoalKind>, out: &mut Vec<f32>) {
+    for g in GoalKind::SOCIAL {
         out.push(if Some(g) == goal { 1.0 } else { 0.0 });
     }
 }
 
 /// Windows of `cfg.base()` with the one-hot of each sample's goal appended to every step.
-pub fn append_onehot(cfg: &FeatureConfig, base: &[f32], goals: &[SocialGoal]) -> Vec<f32> {
+pub fn append_onehot(cfg: &FeatureConfig, base: &[f32], goals: &[GoalKind]) -> Vec<f32> {
     let step = cfg.base().inputs();
     let mut out = Vec::with_capacity(goals.len() * cfg.history * (step + GOALS));
     for (w, &g) in base.chunks_exact(cfg.history * step).zip(goals) {

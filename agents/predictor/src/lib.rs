@@ -23,4 +23,4 @@ pub mod train;
 pub use features::{FEATURE_VERSION, FeatureConfig, Normalizer, TrackPoint};
 pub use model::{GoalScope, ModelError, ModelMeta, PredictorModel};
 pub use rnn::{ModelSet, ModelSetError, RnnPredictor};
-pub use sds_planning::SocialGoal;
+pub use sds_planning::GoalKind;

@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 
 use sds_nn::{GruNet, NnError, Rng, Tensor, load_safetensors, save_safetensors};
-use sds_planning::SocialGoal;
+use sds_planning::GoalKind;
 use serde::{Deserialize, Serialize};
 
 use crate::features::{FEATURE_VERSION, FeatureConfig, Normalizer};
@@ -21,36 +21,37 @@ pub const MODEL_FORMAT: &str = "sds-predictor";
 #[serde(rename_all = "kebab-case")]
 pub enum GoalScope {
     /// Trained on, and used for, agents with this goal only (the paper's per-goal models).
-    Goal(SocialGoalName),
+    Goal(GoalName),
     /// One model for every goal, with the goal as a one-hot input.
     Conditioned,
     /// One model for every agent, goal known or not, without a goal input (ETH/UCY's people).
     Any,
 }
 
-/// A [`SocialGoal`] spelled as in scenarios, for the metadata.
+/// One of the five social goals ([`GoalKind::SOCIAL`]) spelled as in scenarios, for the metadata.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SocialGoalName(pub SocialGoal);
+pub struct GoalName(pub GoalKind);
 
-impl Serialize for SocialGoalName {
+impl Serialize for GoalName {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(self.0.name())
     }
 }
 
-impl<'de> Deserialize<'de> for SocialGoalName {
+impl<'de> Deserialize<'de> for GoalName {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let name = String::deserialize(d)?;
-        SocialGoal::from_name(&name)
-            .map(SocialGoalName)
+        GoalKind::from_name(&name)
+            .filter(|g| g.social_index().is_some())
+            .map(GoalName)
             .ok_or_else(|| serde::de::Error::custom(format!("unknown social goal `{name}`")))
     }
 }
 
 impl GoalScope {
     /// The scope for one goal.
-    pub fn goal(goal: SocialGoal) -> Self {
-        GoalScope::Goal(SocialGoalName(goal))
+    pub fn goal(goal: GoalKind) -> Self {
+        GoalScope::Goal(GoalName(goal))
     }
 
     /// The file stem: the goal's name or `conditioned`.
@@ -67,12 +68,12 @@ impl GoalScope {
         match name {
             "conditioned" => Some(GoalScope::Conditioned),
             "any" => Some(GoalScope::Any),
-            _ => SocialGoal::from_name(name).map(Self::goal),
+            _ => GoalKind::from_name(name).filter(|g| g.social_index().is_some()).map(Self::goal),
         }
     }
 
     /// True if the model is meant for agents with `goal`.
-    pub fn covers(&self, goal: SocialGoal) -> bool {
+    pub fn covers(&self, goal: GoalKind) -> bool {
         match self {
             GoalScope::Goal(g) => g.0 == goal,
             GoalScope::Conditioned | GoalScope::Any => true,

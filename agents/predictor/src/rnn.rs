@@ -18,7 +18,7 @@
 //! and rolled out again from the newest observed pose, so positions never lag the observation.
 
 use sds_planning::predict::{ConstantVelocity, History, Prediction, Predictor, rollout};
-use sds_planning::{Seen, SocialGoal};
+use sds_planning::{GoalKind, Seen};
 
 use crate::features::{FeatureConfig, Neighbour, TrackPoint, baseline_actions, track_from_seen, window};
 use crate::model::{GoalScope, ModelError, PredictorModel};
@@ -65,7 +65,12 @@ impl ModelSet {
     /// Adds a model in the slot its scope names.
     pub fn insert(&mut self, model: PredictorModel) {
         match model.meta.scope {
-            GoalScope::Goal(g) => self.per_goal[g.0.index()] = Some(model),
+            GoalScope::Goal(g) => {
+                // A point goal has no slot: no scope names it (its name is refused when read).
+                if let Some(i) = g.0.social_index() {
+                    self.per_goal[i] = Some(model);
+                }
+            }
             GoalScope::Conditioned => self.conditioned = Some(model),
             GoalScope::Any => self.any = Some(model),
         }
@@ -78,15 +83,15 @@ impl ModelSet {
 
     /// The model for agents with `goal`: the per-goal one (the paper's choice), else the
     /// conditioned one, else the goal-free one.
-    pub fn model_for(&self, goal: SocialGoal) -> Option<&PredictorModel> {
+    pub fn model_for(&self, goal: GoalKind) -> Option<&PredictorModel> {
         self.slot_for(Some(goal)).and_then(|s| self.slot(s))
     }
 
     /// Slot of the model for an agent whose goal is `goal` (`None`: not revealed): 0..5 per
     /// goal, 5 conditioned, 6 goal-free.
-    fn slot_for(&self, goal: Option<SocialGoal>) -> Option<usize> {
+    fn slot_for(&self, goal: Option<GoalKind>) -> Option<usize> {
         match goal {
-            Some(g) if self.per_goal[g.index()].is_some() => Some(g.index()),
+            Some(g) if g.social_index().is_some_and(|i| self.per_goal[i].is_some()) => g.social_index(),
             Some(_) if self.conditioned.is_some() => Some(5),
             _ => self.any.as_ref().map(|_| ANY_SLOT),
         }

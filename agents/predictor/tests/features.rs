@@ -1,6 +1,6 @@
 //! Feature extraction and targets against hand-computed fixtures.
 
-use sds_planning::SocialGoal;
+use sds_planning::GoalKind;
 use sds_predictor::features::{FAR, FeatureConfig, Neighbour, Normalizer, TrackPoint, targets, window};
 
 fn pt(tick: u64, x: f64, y: f64, theta: f64, action: Option<(f64, f64)>) -> TrackPoint {
@@ -23,7 +23,7 @@ fn tiny(goal_onehot: bool) -> FeatureConfig {
 
 fn check_window(cfg: &FeatureConfig, tick: u64, target: &[TrackPoint], others: &[Neighbour<'_>], expected: &[f32]) {
     let mut out = Vec::new();
-    assert!(window(cfg, tick, target, others, Some(SocialGoal::RedGem), &mut out));
+    assert!(window(cfg, tick, target, others, Some(GoalKind::RedGem), &mut out));
     assert_eq!(out.len(), cfg.window_len());
     for (k, (a, e)) in out.iter().zip(expected).enumerate() {
         assert!(

@@ -5,18 +5,18 @@ use std::collections::BTreeMap;
 
 use sds_nn::{Params, load_safetensors, save_safetensors};
 use sds_planning::predict::{ConstantVelocity, History, Predictor};
-use sds_planning::{Seen, SocialGoal, State};
+use sds_planning::{GoalKind, Seen, State};
 use sds_predictor::features::FeatureConfig;
 use sds_predictor::model::{GoalScope, ModelError, PredictorModel};
 use sds_predictor::rnn::{ModelSet, RnnPredictor};
 
-fn model(goal: SocialGoal, seed: u64) -> PredictorModel {
+fn model(goal: GoalKind, seed: u64) -> PredictorModel {
     PredictorModel::new(FeatureConfig::default(), GoalScope::goal(goal), seed)
 }
 
 #[test]
 fn the_parameter_count_is_table_a2() {
-    let m = model(SocialGoal::GreenGem, 1);
+    let m = model(GoalKind::GreenGem, 1);
     let sizes: Vec<usize> = m.net.params().iter().map(|p| p.len()).collect();
     let layer = |r: std::ops::Range<usize>| sizes[r].iter().sum::<usize>();
     assert_eq!((layer(0..4), layer(4..8), layer(8..10), layer(10..12)), (18_048, 24_960, 2_600, 820));
@@ -31,7 +31,7 @@ fn windows(m: &PredictorModel, batch: usize) -> Vec<f32> {
 
 #[test]
 fn a_round_trip_gives_identical_outputs() {
-    let mut m = model(SocialGoal::Isolate, 3);
+    let mut m = model(GoalKind::Isolate, 3);
     m.norm.in_mean[0] = 300.0;
     m.norm.in_std[0] = 150.0;
     m.norm.out_std[3] = 0.5;
@@ -48,7 +48,7 @@ fn a_round_trip_gives_identical_outputs() {
 
 /// Rewrites a model file with one metadata field replaced, or one tensor dropped or shortened.
 fn tampered(meta: Option<(&str, &str, &str)>, tensor: Option<(&str, usize)>) -> Vec<u8> {
-    let st = load_safetensors(&model(SocialGoal::BlueGem, 1).to_bytes()).unwrap();
+    let st = load_safetensors(&model(GoalKind::BlueGem, 1).to_bytes()).unwrap();
     let mut md: BTreeMap<String, String> = st.metadata.clone();
     if let Some((key, from, to)) = meta {
         let v = md.get(key).unwrap().replace(from, to);
@@ -86,7 +86,7 @@ fn bad_files_are_refused_with_what_is_wrong() {
     assert_eq!(e.unwrap_err(), ModelError::FeatureVersion { found: 99 });
 }
 
-fn seen(tick: u64, x: f64, goal: Option<SocialGoal>) -> Seen {
+fn seen(tick: u64, x: f64, goal: Option<GoalKind>) -> Seen {
     Seen { tick, state: State { x, y: 100.0, theta: 0.0 }, last_action: Some((1.0, 0.0)), radius: 10.0, goal }
 }
 
@@ -95,13 +95,13 @@ fn history() -> History {
     let mut h = History::new(60);
     for t in 0..40u64 {
         let x = t as f64;
-        h.observe_self(seen(t, 300.0, Some(SocialGoal::Isolate)));
+        h.observe_self(seen(t, 300.0, Some(GoalKind::Isolate)));
         h.observe(
             t,
             [
-                (1, seen(t, 100.0 + x, Some(SocialGoal::GreenGem))),
+                (1, seen(t, 100.0 + x, Some(GoalKind::GreenGem))),
                 (2, seen(t, 200.0 + x, None)),
-                (3, seen(t, 50.0 + x, Some(SocialGoal::RedGem))),
+                (3, seen(t, 50.0 + x, Some(GoalKind::RedGem))),
             ],
         );
     }
@@ -111,7 +111,7 @@ fn history() -> History {
 #[test]
 fn rnn_predicts_agents_with_a_known_goal_and_falls_back_to_cv() {
     let h = history();
-    let set = ModelSet::from_blobs(&[model(SocialGoal::GreenGem, 5).to_bytes()]).unwrap();
+    let set = ModelSet::from_blobs(&[model(GoalKind::GreenGem, 5).to_bytes()]).unwrap();
     let mut rnn = RnnPredictor::new(set);
     let p = rnn.predict(&h, 75);
     let cv = ConstantVelocity.predict(&h, 75);
@@ -139,11 +139,11 @@ fn a_conditioned_model_serves_every_goal_in_one_pass() {
 #[test]
 fn between_refreshes_the_cached_actions_are_shifted_and_rolled_out_from_the_new_pose() {
     let mut h = history();
-    let set = ModelSet::from_blobs(&[model(SocialGoal::GreenGem, 5).to_bytes()]).unwrap();
+    let set = ModelSet::from_blobs(&[model(GoalKind::GreenGem, 5).to_bytes()]).unwrap();
     let mut rnn = RnnPredictor::with_refresh(set, 4);
     let first = rnn.predict(&h, 60);
     // Tick 40 with agent 1 at phase (40 + 1) % 4 != 0: no new forward pass.
-    h.observe(40, [(1, seen(40, 140.0, Some(SocialGoal::GreenGem)))]);
+    h.observe(40, [(1, seen(40, 140.0, Some(GoalKind::GreenGem)))]);
     let second = rnn.predict(&h, 60);
     assert_eq!(rnn.forward_passes, 1);
     assert_eq!(second[0].actions[..59], first[0].actions[1..]);
@@ -169,14 +169,14 @@ fn fingerprint(values: &[f32]) -> u64 {
 /// native-versus-wasm check compares against the same numbers).
 #[test]
 fn seeded_outputs_are_pinned_bit_for_bit() {
-    let m = model(SocialGoal::BlueGem, 42);
+    let m = model(GoalKind::BlueGem, 42);
     let y = m.predict_raw(&windows(&m, 2), 2);
     assert_eq!(format!("{:016x}", fingerprint(&y)), "e36f5628cf3a654e");
 }
 
 #[test]
 fn a_bad_asset_is_named_by_its_position() {
-    let good = model(SocialGoal::RedGem, 1).to_bytes();
+    let good = model(GoalKind::RedGem, 1).to_bytes();
     let e = ModelSet::from_blobs(&[good.as_slice(), b"junk"]).unwrap_err();
     assert_eq!(e.index, 1);
     assert!(e.to_string().starts_with("model 1: model tensors"), "{e}");
@@ -186,7 +186,7 @@ fn a_bad_asset_is_named_by_its_position() {
 fn a_goal_free_model_serves_agents_whose_goal_is_unknown_and_yields_to_goal_models() {
     let h = history();
     let any = PredictorModel::new(FeatureConfig::default(), GoalScope::Any, 3);
-    let set = ModelSet::from_blobs(&[any.to_bytes(), model(SocialGoal::GreenGem, 5).to_bytes()]).unwrap();
+    let set = ModelSet::from_blobs(&[any.to_bytes(), model(GoalKind::GreenGem, 5).to_bytes()]).unwrap();
     let mut rnn = RnnPredictor::with_refresh(set, 1);
     let p = rnn.predict(&h, 60);
     let cv = ConstantVelocity.predict(&h, 60);

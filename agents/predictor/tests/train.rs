@@ -5,8 +5,8 @@ use sds_core::agent::Outcome;
 use sds_core::dynamics::{Action, Kinematics, Pose};
 use sds_core::goal::{Goal, GoalKind};
 use sds_core::recording::{Frame, RECORDING_FORMAT, RECORDING_VERSION, RecordedAgent, Recording};
+use sds_planning::State;
 use sds_planning::mpc::unicycle_tick;
-use sds_planning::{SocialGoal, State};
 use sds_predictor::dataset::{Dataset, DatasetConfig};
 use sds_predictor::eval::evaluate;
 use sds_predictor::features::{FAR, FeatureConfig};
@@ -182,7 +182,7 @@ fn two_seeded_runs_give_bit_identical_weights() {
 #[test]
 fn a_goal_without_samples_is_an_error() {
     let (train, val) = (dataset(&[1]), dataset(&[3]));
-    let cfg = TrainConfig { scope: GoalScope::goal(SocialGoal::RedGem), ..config(1) };
+    let cfg = TrainConfig { scope: GoalScope::goal(GoalKind::RedGem), ..config(1) };
     let e = Trainer::new(&train, &val, cfg).unwrap_err();
     assert_eq!(e.to_string(), "no training samples for `red-gem`");
 }

@@ -34,11 +34,12 @@ use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
 use sds_planning::{
     History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
-    RrtStar, Seen, Separation, SocialGoal, State, predictor_by_name,
+    RrtStar, Seen, Separation, State, predictor_by_name,
 };
 use sds_predictor::{ModelSet, PredictorModel, RnnPredictor};
 use sds_sdk::{
     Action, Agent, AgentInfo, Config, GemColor, Goal, GoalKind, GoalRules, Kinematics, Motion, Observation, Vec2,
+    kernel,
 };
 
 /// Ticks between two global replans triggered by a lost line of sight.
@@ -182,12 +183,7 @@ fn v2(p: P2) -> Vec2 {
 }
 
 fn gem_color(kind: GoalKind) -> Option<GemColor> {
-    match kind {
-        GoalKind::BlueGem => Some(GemColor::Blue),
-        GoalKind::GreenGem => Some(GemColor::Green),
-        GoalKind::RedGem => Some(GemColor::Red),
-        _ => None,
-    }
+    kernel::GoalKind::from(kind).gem().map(GemColor::from)
 }
 
 impl RrtMpc {
@@ -465,15 +461,8 @@ fn segment_distance(p: P2, a: P2, b: P2) -> f64 {
 }
 
 /// The goal a learned predictor conditions on; a point goal has no social meaning.
-fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
-    match kind {
-        GoalKind::BlueGem => Some(SocialGoal::BlueGem),
-        GoalKind::GreenGem => Some(SocialGoal::GreenGem),
-        GoalKind::RedGem => Some(SocialGoal::RedGem),
-        GoalKind::Isolate => Some(SocialGoal::Isolate),
-        GoalKind::Socialize => Some(SocialGoal::Socialize),
-        GoalKind::Point => None,
-    }
+fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
+    Some(kernel::GoalKind::from(kind)).filter(|g| g.social_index().is_some())
 }
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a

@@ -72,15 +72,16 @@ fn simulate(agent: &mut RrtMpc, map: &StaticMap, start: Pose, goal: Goal, others
             run.out_of_bounds_action.get_or_insert((v, w));
         }
         let (v, w) = (v.clamp(-2.0, 2.0), w.clamp(-2.0, 2.0));
-        let (s, c) = pose.theta.to_radians().sin_cos();
-        let next = Vec2::new(pose.x + v * c, pose.y + v * s);
+        // The simulator's own eq. 6 tick, from the shared kernel.
+        let ((dx, dy), theta) = sds_sdk::kernel::unicycle_step(pose.theta, v, w);
+        let next = Vec2::new(pose.x + dx, pose.y + dy);
         if wall_gap(map, next) < RADIUS {
             run.touched_wall_at.get_or_insert(tick);
         } else {
             pose.x = next.x;
             pose.y = next.y;
         }
-        pose.theta = sds_sdk::wrap_degrees(pose.theta + w);
+        pose.theta = theta;
         last = Some(Motion::Unicycle(sds_sdk::UnicycleAction { v_p: v, v_r: w }));
         run.closest_wall = run.closest_wall.min(wall_gap(map, pose.position()));
         if let Some(t) = goal.target
@@ -154,8 +155,8 @@ fn drive_among(agent: &mut RrtMpc, start: Pose, to: Vec2, others: &[Other], tick
             keys: vec![],
         };
         let (v, w) = agent.act(&obs).as_unicycle().expect("unicycle");
-        let (s, c) = pose.theta.to_radians().sin_cos();
-        pose = Pose { x: pose.x + v * c, y: pose.y + v * s, theta: sds_sdk::wrap_degrees(pose.theta + w) };
+        let ((dx, dy), theta) = sds_sdk::kernel::unicycle_step(pose.theta, v, w);
+        pose = Pose { x: pose.x + dx, y: pose.y + dy, theta };
         for o in others {
             closest = closest.min(pose.position().distance(o.pose.position()));
         }

@@ -1,6 +1,6 @@
 //! Small geometry helpers on the interface types, so agents need no maths crate.
 
-use crate::{Action, Goal, Motion, Pose, Rect, UnicycleAction, Vec2};
+use crate::{Action, Goal, Motion, Pose, Rect, UnicycleAction, Vec2, wrap_degrees};
 
 impl Vec2 {
     /// Builds a vector.
@@ -86,15 +86,6 @@ impl Action {
     }
 }
 
-/// Wraps an angle in degrees into [-180, 180).
-pub fn wrap_degrees(theta: f64) -> f64 {
-    if (-180.0..180.0).contains(&theta) {
-        return theta;
-    }
-    let wrapped = (theta + 180.0).rem_euclid(360.0) - 180.0;
-    if wrapped >= 180.0 { wrapped - 360.0 } else { wrapped }
-}
-
 /// Clamps a value into the unicycle action range [-2, 2].
 pub fn clamp_action(v: f64) -> f64 {
     v.clamp(-crate::ACTION_LIMIT, crate::ACTION_LIMIT)
@@ -108,7 +99,5 @@ mod tests {
     fn bearing_turns_the_short_way() {
         let pose = Pose { x: 0.0, y: 0.0, theta: 170.0 };
         assert_eq!(pose.bearing_to(Vec2::new(-1.0, -0.0001)).round(), 10.0);
-        assert_eq!(wrap_degrees(180.0), -180.0);
-        assert_eq!(wrap_degrees(-190.0), 170.0);
     }
 }

@@ -31,7 +31,12 @@
 
 mod geometry;
 
-pub use geometry::{clamp_action, wrap_degrees};
+pub use geometry::clamp_action;
+/// What guests share with the simulator: the angle wrap, the eq. 6 tick, the seeded generators
+/// and the goal vocabulary (the WIT's generated [`GoalKind`] and [`GemColor`] convert into its
+/// enums with `From`).
+pub use sds_kernel as kernel;
+pub use sds_kernel::wrap_degrees;
 
 #[doc(hidden)]
 pub mod bindings {
@@ -52,6 +57,39 @@ pub use bindings::sds::agent::types::{
     AgentInfo, Asset, Config, Gem, GemColor, GoalKind, GoalRules, GridMove, Key, KeyAction, KeyEvent, Kinematics,
     LogLevel, Motion, Observation, Other, Outcome, Polyline, Pose, Rect, Room, StaticMap, UnicycleAction, Vec2,
 };
+
+impl From<GoalKind> for kernel::GoalKind {
+    fn from(g: GoalKind) -> Self {
+        match g {
+            GoalKind::BlueGem => kernel::GoalKind::BlueGem,
+            GoalKind::GreenGem => kernel::GoalKind::GreenGem,
+            GoalKind::RedGem => kernel::GoalKind::RedGem,
+            GoalKind::Isolate => kernel::GoalKind::Isolate,
+            GoalKind::Socialize => kernel::GoalKind::Socialize,
+            GoalKind::Point => kernel::GoalKind::Point,
+        }
+    }
+}
+
+impl From<GemColor> for kernel::GemColor {
+    fn from(c: GemColor) -> Self {
+        match c {
+            GemColor::Blue => kernel::GemColor::Blue,
+            GemColor::Green => kernel::GemColor::Green,
+            GemColor::Red => kernel::GemColor::Red,
+        }
+    }
+}
+
+impl From<kernel::GemColor> for GemColor {
+    fn from(c: kernel::GemColor) -> Self {
+        match c {
+            kernel::GemColor::Blue => GemColor::Blue,
+            kernel::GemColor::Green => GemColor::Green,
+            kernel::GemColor::Red => GemColor::Red,
+        }
+    }
+}
 
 /// The interface version this SDK speaks (the WIT package version).
 pub const INTERFACE_VERSION: &str = "sds:agent@0.1.0";

@@ -22,6 +22,7 @@
 //! `b` (B, m, 0.08), `k` (k/m, 1/s^2, 1500), `lambda` (0.5), `noise` (m/s^2, 0.1), `bias` (0.3, the
 //! sideways share of the push from someone ahead), `margin` (px added to r_ij, 2).
 
+use sds_sdk::kernel::SplitMix64;
 use sds_sdk::{Action, Agent, AgentInfo, Config, Observation};
 use sds_walker::scene::own_velocity;
 use sds_walker::{Neighbour, P2, Params, SetupError, Tracker, Walker, neighbours};
@@ -85,27 +86,13 @@ impl ForceConfig {
     }
 }
 
-/// SplitMix64: the fluctuation's source, seeded from the agent's seed.
-#[derive(Debug, Clone)]
-struct Noise(u64);
-
-impl Noise {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
-
 /// The `social-force` agent.
 pub struct SocialForce {
     walker: Walker,
     cfg: ForceConfig,
     tracker: Tracker,
-    noise: Noise,
+    /// The fluctuation's source, seeded from the agent's seed.
+    noise: SplitMix64,
     walls: Vec<(f64, P2)>,
     /// The model's own velocity, px/tick: integrated from its forces, not read back from the
     /// unicycle, so a sideways push accumulates while the walker turns to follow it.
@@ -120,7 +107,14 @@ impl SocialForce {
         // Corners hugged at 3 px would sit where the wall force (25 e^{-3/4} m/s^2) is four times
         // the driving force, and the walker would bounce off its own route; at 8 px they balance.
         let walker = Walker::new(config, cfg.speed, SF_ROUTE_MARGIN)?;
-        Ok(Self { walker, cfg, tracker: Tracker::default(), noise: Noise(config.seed), walls: Vec::new(), vel: None })
+        Ok(Self {
+            walker,
+            cfg,
+            tracker: Tracker::default(),
+            noise: SplitMix64::new(config.seed),
+            walls: Vec::new(),
+            vel: None,
+        })
     }
 
     /// The model's acceleration (px/tick^2) at `pos` with velocity `vel`, desired velocity
@@ -171,7 +165,7 @@ impl SocialForce {
             let push = c.a * libm::exp((r - d) / c.b) + c.k * (r - d).max(0.0);
             f = f + n * push;
         }
-        f + P2::new(self.noise.unit(), self.noise.unit()) * c.noise
+        f + P2::new(self.noise.signed(), self.noise.signed()) * c.noise
     }
 
     /// The velocity the model wants after this tick (px/tick), before the unicycle.

@@ -440,12 +440,7 @@ mod tests {
     const ROOM_STARTS: [(f64, f64, f64); 3] = [(100.0, 100.0, 0.0), (450.0, 150.0, 90.0), (300.0, 450.0, -90.0)];
 
     fn gem_goal(map: &MapInfo, color: GemColor) -> Goal {
-        let kind = match color {
-            GemColor::Blue => GoalKind::BlueGem,
-            GemColor::Green => GoalKind::GreenGem,
-            GemColor::Red => GoalKind::RedGem,
-        };
-        Goal { kind, target: map.gem(color) }
+        Goal { kind: GoalKind::reach(color), target: map.gem(color) }
     }
 
     fn goal(kind: GoalKind) -> Goal {

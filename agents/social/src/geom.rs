@@ -138,27 +138,13 @@ impl Rect {
     }
 }
 
-/// Wraps an angle in degrees into [-180, 180).
-pub fn wrap_deg(a: f64) -> f64 {
-    if !a.is_finite() {
-        return 0.0;
-    }
-    let w = (a + 180.0).rem_euclid(360.0) - 180.0;
-    // rem_euclid can round up to exactly 360 for tiny negative inputs.
-    if w >= 180.0 { w - 360.0 } else { w }
-}
+/// Wraps an angle in degrees into [-180, 180), the way the player was tuned with (see the
+/// kernel's note on why it is not the exact wrap yet).
+pub use sds_sdk::kernel::wrap_degrees_rounding as wrap_deg;
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wrap_keeps_range() {
-        for a in [-1e9, -540.0, -180.0, -1e-18, 0.0, 179.999, 180.0, 720.5, 1e9] {
-            let w = wrap_deg(a);
-            assert!((-180.0..180.0).contains(&w), "{a} -> {w}");
-        }
-    }
 
     #[test]
     fn rect_distance_is_zero_inside() {

@@ -116,15 +116,7 @@ fn pose_from(p: &sdk::Pose) -> Pose {
 }
 
 fn goal_from(g: &sdk::Goal) -> Goal {
-    let kind = match g.kind {
-        sdk::GoalKind::BlueGem => GoalKind::BlueGem,
-        sdk::GoalKind::GreenGem => GoalKind::GreenGem,
-        sdk::GoalKind::RedGem => GoalKind::RedGem,
-        sdk::GoalKind::Isolate => GoalKind::Isolate,
-        sdk::GoalKind::Socialize => GoalKind::Socialize,
-        sdk::GoalKind::Point => GoalKind::Point,
-    };
-    Goal { kind, target: g.target.as_ref().map(vec) }
+    Goal { kind: g.kind.into(), target: g.target.as_ref().map(vec) }
 }
 
 fn other_from(o: &sdk::Other) -> Other {
@@ -151,18 +143,7 @@ pub fn setup_from(config: &sdk::Config) -> Setup {
             width: m.width,
             height: m.height,
             walls: m.walls.iter().map(rect).collect(),
-            gems: m
-                .gems
-                .iter()
-                .map(|g| Gem {
-                    color: match g.color {
-                        sdk::GemColor::Blue => GemColor::Blue,
-                        sdk::GemColor::Green => GemColor::Green,
-                        sdk::GemColor::Red => GemColor::Red,
-                    },
-                    position: vec(&g.position),
-                })
-                .collect(),
+            gems: m.gems.iter().map(|g| Gem { color: g.color.into(), position: vec(&g.position) }).collect(),
         },
         rules: Rules {
             reach_distance: r.reach_distance,
@@ -186,7 +167,7 @@ mod tests {
     }
 
     fn config(kinematics: sdk::Kinematics, params: &[(&str, &str)]) -> sdk::Config {
-        let wall = |x: f64, y: f64, w: f64, h: f64| sdk::Rect { min: v(x, y), max: v(x + w, y + h) };
+        let wall = |&[x, y, w, h]: &[f64; 4]| sdk::Rect { min: v(x, y), max: v(x + w, y + h) };
         sdk::Config {
             id: 0,
             name: "social-0".into(),
@@ -196,11 +177,7 @@ mod tests {
             map: sdk::StaticMap {
                 width: 600.0,
                 height: 600.0,
-                walls: vec![
-                    wall(0.0, 290.0, 240.0, 20.0),
-                    wall(360.0, 290.0, 240.0, 20.0),
-                    wall(290.0, 0.0, 20.0, 310.0),
-                ],
+                walls: sdk::kernel::world::WALLS.iter().map(wall).collect(),
                 gems: vec![sdk::Gem { color: sdk::GemColor::Red, position: v(520.0, 80.0), radius: 8.0 }],
                 rooms: vec![],
             },

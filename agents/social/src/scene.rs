@@ -25,22 +25,7 @@ impl Pose {
     }
 }
 
-/// What kind of goal the agent pursues.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GoalKind {
-    /// Reach the blue gem.
-    BlueGem,
-    /// Reach the green gem.
-    GreenGem,
-    /// Reach the red gem.
-    RedGem,
-    /// Keep everyone far away for a while.
-    Isolate,
-    /// Stay close to someone, without touching, for a while.
-    Socialize,
-    /// Reach a given point.
-    Point,
-}
+pub use sds_sdk::kernel::{GemColor, GoalKind};
 
 /// A goal and its target where it has one.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,17 +34,6 @@ pub struct Goal {
     pub kind: GoalKind,
     /// The target point, if the goal names one.
     pub target: Option<Vec2>,
-}
-
-/// Gem colours.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GemColor {
-    /// Blue.
-    Blue,
-    /// Green.
-    Green,
-    /// Red.
-    Red,
 }
 
 /// A gem on the map.
@@ -87,19 +61,12 @@ pub struct MapInfo {
 impl MapInfo {
     /// The paper's default map, `three_rooms`.
     pub fn three_rooms() -> Self {
+        use sds_sdk::kernel::world;
         Self {
-            width: 600.0,
-            height: 600.0,
-            walls: vec![
-                Rect::from_xywh(0.0, 290.0, 240.0, 20.0),
-                Rect::from_xywh(360.0, 290.0, 240.0, 20.0),
-                Rect::from_xywh(290.0, 0.0, 20.0, 310.0),
-            ],
-            gems: vec![
-                Gem { color: GemColor::Green, position: Vec2::new(150.0, 500.0) },
-                Gem { color: GemColor::Blue, position: Vec2::new(70.0, 220.0) },
-                Gem { color: GemColor::Red, position: Vec2::new(520.0, 80.0) },
-            ],
+            width: world::WIDTH,
+            height: world::HEIGHT,
+            walls: world::WALLS.iter().map(|&[x, y, w, h]| Rect::from_xywh(x, y, w, h)).collect(),
+            gems: world::GEMS.iter().map(|&(color, [x, y])| Gem { color, position: Vec2::new(x, y) }).collect(),
         }
     }
 

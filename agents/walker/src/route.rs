@@ -69,12 +69,12 @@ mod tests {
     use sds_sdk::Vec2;
 
     pub(super) fn three_rooms() -> StaticMap {
-        let rect =
-            |x: f64, y: f64, w: f64, h: f64| sds_sdk::Rect { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) };
+        use sds_sdk::kernel::world;
+        let rect = |[x, y, w, h]: [f64; 4]| sds_sdk::Rect { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) };
         StaticMap {
-            width: 600.0,
-            height: 600.0,
-            walls: vec![rect(0.0, 290.0, 240.0, 20.0), rect(360.0, 290.0, 240.0, 20.0), rect(290.0, 0.0, 20.0, 310.0)],
+            width: world::WIDTH,
+            height: world::HEIGHT,
+            walls: world::WALLS.map(rect).to_vec(),
             gems: vec![],
             rooms: vec![],
         }

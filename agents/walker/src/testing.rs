@@ -15,20 +15,17 @@ fn rect(x: f64, y: f64, w: f64, h: f64) -> Rect {
 
 /// The three-rooms map with its gems and rooms.
 pub fn three_rooms() -> StaticMap {
+    use sds_sdk::kernel::world;
+    let rect4 = |[x, y, w, h]: [f64; 4]| rect(x, y, w, h);
     StaticMap {
-        width: 600.0,
-        height: 600.0,
-        walls: vec![rect(0.0, 290.0, 240.0, 20.0), rect(360.0, 290.0, 240.0, 20.0), rect(290.0, 0.0, 20.0, 310.0)],
-        gems: vec![
-            Gem { color: GemColor::Green, position: Vec2::new(150.0, 500.0), radius: 8.0 },
-            Gem { color: GemColor::Blue, position: Vec2::new(70.0, 220.0), radius: 8.0 },
-            Gem { color: GemColor::Red, position: Vec2::new(520.0, 80.0), radius: 8.0 },
-        ],
-        rooms: vec![
-            Room { name: "west".into(), area: rect(0.0, 0.0, 290.0, 290.0) },
-            Room { name: "east".into(), area: rect(310.0, 0.0, 290.0, 290.0) },
-            Room { name: "north".into(), area: rect(0.0, 310.0, 600.0, 290.0) },
-        ],
+        width: world::WIDTH,
+        height: world::HEIGHT,
+        walls: world::WALLS.map(rect4).to_vec(),
+        gems: world::GEMS
+            .iter()
+            .map(|&(c, [x, y])| Gem { color: c.into(), position: Vec2::new(x, y), radius: 8.0 })
+            .collect(),
+        rooms: world::ROOMS.iter().map(|&(name, r)| Room { name: name.into(), area: rect4(r) }).collect(),
     }
 }
 
@@ -175,12 +172,8 @@ pub fn run(map: &StaticMap, bodies: &mut [Body], ticks: u64, reach: f64) -> Repo
 pub fn body<A: sds_sdk::Agent>(config: Config, pose: Pose) -> Body {
     let goal = match config.goal.kind {
         GoalKind::BlueGem | GoalKind::GreenGem | GoalKind::RedGem => {
-            let color = match config.goal.kind {
-                GoalKind::BlueGem => GemColor::Blue,
-                GoalKind::GreenGem => GemColor::Green,
-                _ => GemColor::Red,
-            };
-            let gem = config.map.gems.iter().find(|g| g.color == color).map(|g| g.position);
+            let color = sds_sdk::kernel::GoalKind::from(config.goal.kind).gem().map(GemColor::from);
+            let gem = config.map.gems.iter().find(|g| Some(g.color) == color).map(|g| g.position);
             Goal { kind: config.goal.kind, target: gem }
         }
         _ => config.goal,

@@ -175,3 +175,47 @@ fn learning_agents_reach_the_simulator_only_behind_their_train_feature() {
         }
     }
 }
+
+#[test]
+fn the_kernel_is_small_pure_and_its_contents_exist_once() {
+    let mut deps = dependencies("core/kernel");
+    deps.sort();
+    assert_eq!(deps, ["libm", "serde"], "sds-kernel is linked into every guest: libm and an optional serde only");
+    check_absent(
+        "core/kernel/src",
+        &["std::fs", "std::net", "std::time", "std::thread", "std::env", "HashMap", "sds_core", "wit_bindgen"],
+    );
+    // What the kernel holds is defined nowhere else: the angle wrap, the seeded generators'
+    // arithmetic, the goal and gem enums, the three-rooms walls. (The WIT's generated enums
+    // live in `sds-sdk`'s bindings, which are not source files.)
+    let defining = [
+        "fn wrap_degrees",
+        "fn wrap_deg(",
+        "rem_euclid(360",
+        "0xBF58_476D_1CE4_E5B9",
+        "fn splitmix64",
+        "enum GoalKind",
+        "enum GemColor",
+        "enum SocialGoal",
+        "290.0, 240.0, 20.0",
+    ];
+    let root = sds_tests::repo_root();
+    let mut files = Vec::new();
+    for m in members() {
+        if m == "core/kernel" || m == "tests" {
+            continue;
+        }
+        for sub in ["src", "tests", "examples", "benches"] {
+            let dir = root.join(&m).join(sub);
+            if dir.is_dir() {
+                sources(&dir, &mut files);
+            }
+        }
+    }
+    assert!(files.len() > 100, "read only {} files", files.len());
+    let hits: Vec<String> = files
+        .iter()
+        .flat_map(|(name, text)| defining.iter().filter(|f| text.contains(**f)).map(move |f| format!("{name}: {f}")))
+        .collect();
+    assert!(hits.is_empty(), "defined again outside sds-kernel: {hits:#?}");
+}

@@ -31,6 +31,9 @@ pub enum Error {
     /// An episode could not spawn its agents.
     #[error(transparent)]
     Spawn(#[from] sds_core::episode::SpawnError),
+    /// A chart could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
     /// JSON could not be read or written.
     #[error(transparent)]
     Json(#[from] serde_json::Error),

@@ -7,6 +7,7 @@
 pub mod error;
 pub mod ethucy;
 pub mod eval_predictor;
+pub mod plot;
 pub mod tournament;
 pub mod train_dqn;
 pub mod train_predictor;

@@ -4,12 +4,12 @@
 //! The dataset, the trainer and the model format live in `sds_predictor` (pure, deterministic);
 //! this module only reads the rooms, keeps the clock and writes the files.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::error::{Context, Error, Result};
-use sds_predictor::SocialGoal;
+use crate::plot::{self, LinePanel, PlotError, Series};
+use sds_predictor::GoalKind;
 use sds_predictor::dataset::{Dataset, DatasetConfig};
 use sds_predictor::features::FeatureConfig;
 use sds_predictor::model::{GoalScope, PredictorModel};
@@ -50,7 +50,7 @@ pub struct TrainPredictorArgs {
 /// The scopes `--goal` names.
 pub fn scopes(goal: &str) -> Result<Vec<GoalScope>> {
     if goal == "all" {
-        let mut v: Vec<GoalScope> = SocialGoal::ALL.into_iter().map(GoalScope::goal).collect();
+        let mut v: Vec<GoalScope> = GoalKind::SOCIAL.into_iter().map(GoalScope::goal).collect();
         v.push(GoalScope::Conditioned);
         return Ok(v);
     }
@@ -78,7 +78,7 @@ pub fn load_rooms(store: &Store, rooms: &[String], cfg: &DatasetConfig) -> Resul
 
 fn counts(d: &Dataset) -> String {
     let c = d.goal_counts();
-    SocialGoal::ALL.iter().map(|g| format!("{} {}", g.name(), c[g.index()])).collect::<Vec<_>>().join(", ")
+    GoalKind::SOCIAL.iter().zip(c).map(|(g, n)| format!("{} {n}", g.name())).collect::<Vec<_>>().join(", ")
 }
 
 /// Runs `sds train predictor`.
@@ -177,66 +177,24 @@ pub fn write_model(dir: &Path, model: &PredictorModel, seconds: f64) -> Result<(
     write_atomic(&dir.join(format!("{name}.json")), serde_json::to_string_pretty(&json)?.as_bytes())?;
     write_atomic(
         &dir.join(format!("{name}.svg")),
-        loss_svg(name, &model.meta.train_loss, &model.meta.val_loss).as_bytes(),
+        loss_svg(name, &model.meta.train_loss, &model.meta.val_loss)?.as_bytes(),
     )?;
     Ok(())
 }
 
-/// A round axis maximum at or above `x`.
-fn nice_max(x: f64) -> f64 {
-    if !(x.is_finite() && x > 0.0) {
-        return 1.0;
-    }
-    let step = 10f64.powf(x.log10().floor());
-    [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * step).find(|&v| v >= x).unwrap_or(10.0 * step)
-}
-
-/// The loss curves (training and validation, per epoch) as a hand-written SVG.
-pub fn loss_svg(title: &str, train: &[f32], val: &[f32]) -> String {
-    let (w, h, left, top, right, bottom) = (560.0, 320.0, 60.0, 34.0, 20.0, 44.0);
-    let (pw, ph) = (w - left - right, h - top - bottom);
-    let n = train.len().max(val.len()).max(2);
-    let ymax = nice_max(train.iter().chain(val).copied().filter(|v| v.is_finite()).fold(0.0f32, f32::max).into());
-    let px = |i: usize| left + pw * i as f64 / (n - 1) as f64;
-    let py = |v: f32| top + ph * (1.0 - (f64::from(v) / ymax).clamp(0.0, 1.0));
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = write!(s, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
-    let _ = write!(s, r#"<text x="{left}" y="20" font-size="14">{title}: loss per epoch (normalised MSE)</text>"#);
-    for k in 0..=4 {
-        let v = ymax * f64::from(k) / 4.0;
-        let y = top + ph * (1.0 - f64::from(k) / 4.0);
-        let _ = write!(
-            s,
-            r##"<line x1="{left}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{v:.3}</text>"##,
-            left + pw,
-            left - 6.0,
-            y + 4.0
-        );
-    }
-    let _ = write!(
-        s,
-        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">epoch (1 … {})</text>"#,
-        left + pw / 2.0,
-        h - 12.0,
-        train.len()
-    );
-    for (series, colour, label, row) in [(train, "#0072B2", "train", 0.0), (val, "#D55E00", "validation", 1.0)] {
-        let pts: Vec<String> = series.iter().enumerate().map(|(i, &v)| format!("{:.1},{:.1}", px(i), py(v))).collect();
-        let _ = write!(s, r#"<polyline fill="none" stroke="{colour}" stroke-width="2" points="{}"/>"#, pts.join(" "));
-        let ly = top + 14.0 + 16.0 * row;
-        let _ = write!(
-            s,
-            r#"<line x1="{:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{colour}" stroke-width="2"/><text x="{:.1}" y="{:.1}">{label}</text>"#,
-            left + pw - 110.0,
-            left + pw - 90.0,
-            left + pw - 84.0,
-            ly + 4.0
-        );
-    }
-    s.push_str("</svg>\n");
-    s
+/// The loss curves (training and validation, per epoch).
+pub fn loss_svg(title: &str, train: &[f32], val: &[f32]) -> Result<String, PlotError> {
+    let epochs = |xs: &[f32]| xs.iter().enumerate().map(|(i, &v)| ((i + 1) as f64, f64::from(v))).collect();
+    plot::lines(
+        &format!("{title}: loss per epoch (normalised MSE)"),
+        "epoch",
+        &[LinePanel {
+            y_label: "loss",
+            y_range: None,
+            series: vec![
+                Series { label: "train", points: epochs(train) },
+                Series { label: "validation", points: epochs(val) },
+            ],
+        }],
+    )
 }

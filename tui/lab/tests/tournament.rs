@@ -281,7 +281,10 @@ fn replays_and_plots_are_written() {
         }
     }
     let plot = fs::read_to_string(out.join("plots/trajectory-duel.seek.000001.svg")).unwrap();
-    assert!(plot.starts_with("<svg") && plot.contains("stroke=\"black\""));
+    assert!(
+        plot.starts_with("<svg") && plot.contains("stroke=\"#000000\" stroke-width=\"3\""),
+        "the entrant is drawn in black"
+    );
     assert!(out.join("plots/trajectory-crowd.shared.000001-wander.svg").exists());
     let bars = fs::read_to_string(out.join("plots/metrics.svg")).unwrap();
     assert!(bars.contains("success rate") && bars.matches("<rect").count() > 10);

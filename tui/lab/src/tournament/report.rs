@@ -578,6 +578,6 @@ pub fn write(dir: &Path, s: &Summary) -> Result<()> {
     w("summary.csv", &csv(s))?;
     w("comparisons.csv", &comparisons_csv(s))?;
     std::fs::create_dir_all(dir.join("plots")).with_context(|| format!("creating {}/plots", dir.display()))?;
-    w("plots/metrics.svg", &super::plot::bar_chart(s))?;
+    w("plots/metrics.svg", &super::plot::bar_chart(s)?)?;
     Ok(())
 }

@@ -224,7 +224,7 @@ fn run_unit(
                 others,
                 agent: rec,
                 ticks: result.ticks,
-            });
+            })?;
             let file = match entry.mode {
                 Mode::Solo => format!("plots/trajectory-{name}.svg"),
                 Mode::Shared => format!("plots/trajectory-{name}-{}.svg", slug(&e.label)),

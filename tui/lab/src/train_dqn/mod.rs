@@ -458,7 +458,7 @@ fn write_outputs(
     write("checkpoint.safetensors", &trainer.checkpoint())?;
     write("checkpoint.json", (serde_json::to_string_pretty(summary)? + "\n").as_bytes())?;
     write("learning_curve.csv", csv(rows).as_bytes())?;
-    write("learning_curve.svg", svg(rows, title).as_bytes())?;
+    write("learning_curve.svg", svg(rows, title)?.as_bytes())?;
     Ok(())
 }
 
