@@ -105,6 +105,7 @@ __all__ = [
     "log",
     "param",
     "position",
+    "refuse_unknown_params",
     "scale",
     "stop",
     "sub",
@@ -229,6 +230,16 @@ def as_unicycle(action: Action) -> Optional[Tuple[float, float]]:
 def param(config: Config, key: str) -> Optional[str]:
     """The scenario parameter `key`, if given."""
     return next((v for k, v in config.params if k == key), None)
+
+
+def refuse_unknown_params(config: Config, known: List[str]) -> None:
+    """Raises `ValueError` naming the first parameter not in `known`, so a misspelt one refuses
+    to play instead of being ignored with its default kept."""
+    for key, _ in config.params:
+        if key not in known:
+            names = ", ".join(known)
+            detail = f"known: {names}" if known else "this agent takes none"
+            raise ValueError(f"params.{key}: unknown parameter ({detail})")
 
 
 def asset(config: Config, name: str) -> Optional[bytes]:

@@ -78,6 +78,9 @@ class Example(unittest.TestCase):
         with self.assertRaises(Err) as refused:
             app.WitWorld().init(config([("speed", "fast")]))
         self.assertEqual(refused.exception.value, "ValueError: speed 'fast' is not a number")
+        with self.assertRaises(Err) as misspelt:
+            app.WitWorld().init(config([("sped", "1")]))
+        self.assertEqual(misspelt.exception.value, "ValueError: params.sped: unknown parameter (known: speed)")
 
 
 if __name__ == "__main__":

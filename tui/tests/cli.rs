@@ -353,3 +353,36 @@ fn flags_are_parsed_into_the_library_checks_and_refused_by_name() {
     // Nothing was trained or written on the way to those errors.
     assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
 }
+
+#[test]
+fn every_bundled_agent_refuses_a_parameter_it_does_not_read_by_name() {
+    // A misspelt parameter used to be ignored by the agents that read none (and by some that
+    // read a few), so the run went on with a default the author did not mean. Every bundled
+    // kind, as `sds agent list` names them, so a new one is covered too.
+    let d = tempfile::tempdir().unwrap();
+    let list = sds(d.path(), &["agent", "list"]);
+    assert!(list.status.success(), "{}", text(&list));
+    let kinds: Vec<String> = String::from_utf8_lossy(&list.stdout).lines().map(|l| l.trim().to_string()).collect();
+    assert!(kinds.len() >= 8, "{kinds:?}");
+    for kind in &kinds {
+        let grid = if kind == "dqn" { "kinematics = \"grid\"\n" } else { "" };
+        let scenario = d.path().join(format!("{kind}.toml"));
+        let body = format!(
+            "name = \"probe\"\nmap = \"three_rooms\"\ntime_limit = 1.0\n\
+             [[agents]]\nname = \"probe\"\nkind = \"{kind}\"\n{grid}goal = \"green-gem\"\nspawn = {{ room = \"west\" }}\n\
+             params = {{ no_such_knob = \"1\" }}\n"
+        );
+        std::fs::write(&scenario, body).unwrap();
+        let o = sds(d.path(), &["run", scenario.to_str().unwrap()]);
+        // The agent refuses to play (a fault in every episode, as any refusal), and `sds run`
+        // says why on stderr, naming the agent and the parameter.
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("fault: agent probe (")
+                && err.contains("in 1 of 1 episode(s)")
+                && err.contains("params.no_such_knob: unknown parameter"),
+            "{kind} accepted an unknown parameter, or did not say so:\n{}",
+            text(&o)
+        );
+    }
+}

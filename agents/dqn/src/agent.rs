@@ -43,6 +43,7 @@ impl DqnAgent {
 
 impl Agent for DqnAgent {
     fn init(config: Config) -> Result<Self, String> {
+        config.refuse_unknown_params(&[])?;
         let bytes = config.asset("weights").ok_or_else(|| {
             "the dqn agent needs an asset `weights` (a checkpoint from `sds train dqn`); add `assets = { weights = \"FILE.safetensors\" }` to the agent".to_string()
         })?;

@@ -10,6 +10,8 @@ pub struct Walker {
 
 impl Agent for Walker {
     fn init(config: Config) -> Result<Self, String> {
+        // A misspelt parameter is an error naming it, not a default silently kept.
+        config.refuse_unknown_params(&["speed"])?;
         let speed = match config.param("speed") {
             Some(s) => s.parse().map_err(|_| format!("speed {s:?} is not a number"))?,
             None => 1.5,

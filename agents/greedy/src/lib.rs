@@ -43,6 +43,7 @@ impl Greedy {
 
 impl Agent for Greedy {
     fn init(config: Config) -> Result<Self, String> {
+        config.refuse_unknown_params(&[])?;
         Ok(Greedy {
             kinematics: config.kinematics,
             reach: config.rules.reach_distance,

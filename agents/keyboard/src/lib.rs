@@ -209,6 +209,7 @@ fn grid_move(cmd: Command) -> Option<GridMove> {
 
 impl Agent for Keyboard {
     fn init(config: Config) -> Result<Self, String> {
+        config.refuse_unknown_params(&[])?;
         Ok(Keyboard::new(matches!(config.kinematics, Kinematics::Grid(_))))
     }
 

@@ -14,6 +14,7 @@ from sds_sdk import (
     log,
     param,
     position,
+    refuse_unknown_params,
     stop,
     unicycle,
 )
@@ -26,6 +27,7 @@ class Walker(Agent):
     """Top speed in px/tick, from the scenario parameter `speed` (default 1.5)."""
 
     def init(self, config: Config) -> None:
+        refuse_unknown_params(config, ["speed"])
         text = param(config, "speed")
         try:
             self.speed = 1.5 if text is None else float(text)

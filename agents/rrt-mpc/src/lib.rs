@@ -507,9 +507,7 @@ impl Agent for RrtMpc {
         if !matches!(config.kinematics, Kinematics::Unicycle) {
             return Err("rrt-mpc drives a unicycle; grid kinematics is not supported".into());
         }
-        if let Some((key, _)) = config.params.iter().find(|(k, _)| !PARAMETERS.contains(&k.as_str())) {
-            return Err(format!("unknown parameter `{key}`; rrt-mpc reads: {}", PARAMETERS.join(", ")));
-        }
+        config.refuse_unknown_params(&PARAMETERS)?;
         let (predictor, history_ticks, forecast) = predictor_from_config(&config)?;
         let mpc_cfg = mpc_config(&config, forecast, predictor.name())?;
         let rrt =

@@ -163,6 +163,21 @@ impl Config {
         self.params.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
     }
 
+    /// Refuses a parameter the agent does not read, naming it and the known ones: without this
+    /// a misspelt parameter is silently ignored and its default kept.
+    ///
+    /// # Errors
+    /// `params.KEY: unknown parameter (known: a, b)`, for the first unknown key.
+    pub fn refuse_unknown_params(&self, known: &[&str]) -> Result<(), String> {
+        match self.params.iter().find(|(k, _)| !known.contains(&k.as_str())) {
+            None => Ok(()),
+            Some((key, _)) if known.is_empty() => {
+                Err(format!("params.{key}: unknown parameter (this agent takes none)"))
+            }
+            Some((key, _)) => Err(format!("params.{key}: unknown parameter (known: {})", known.join(", "))),
+        }
+    }
+
     /// The asset called `name`, if the scenario gave one.
     pub fn asset(&self, name: &str) -> Option<&[u8]> {
         self.assets.iter().find(|a| a.name == name).map(|a| a.data.as_slice())

@@ -42,6 +42,7 @@ pub struct Social {
 
 impl sdk::Agent for Social {
     fn init(config: sdk::Config) -> Result<Self, String> {
+        config.refuse_unknown_params(&["debug"])?;
         let debug = match config.param("debug") {
             None | Some("on") => true,
             Some("off") => false,

@@ -266,10 +266,39 @@ pub fn headless(
         write(&path, &text)?;
     }
     print!("{}", table(&report));
+    // Why agents faulted, on stderr: the table says only how often, and an agent that refuses
+    // its configuration (a misspelt parameter, a goal it cannot reach) faults every episode.
+    eprint!("{}", faults(&report));
     if let Some(path) = opts.json {
         write(&path, &(serde_json::to_string_pretty(&report)? + "\n"))?;
     }
     Ok(())
+}
+
+/// One line per agent and distinct fault message: how many episodes, where it first happened,
+/// and the agent's own reason. Empty when nothing faulted.
+pub fn faults(report: &RunReport) -> String {
+    // (agent, kind, message) -> (episodes, first episode, tick), in order of first appearance.
+    let mut seen: Vec<((&str, &str, String), (u64, u64, u64))> = Vec::new();
+    for run in &report.runs {
+        for m in &run.agents {
+            let Some(f) = &m.fault else { continue };
+            let key = (m.agent.as_str(), m.kind.as_str(), f.message.clone());
+            match seen.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, (n, _, _))) => *n += 1,
+                None => seen.push((key, (1, run.episode, f.tick))),
+            }
+        }
+    }
+    let mut out = String::new();
+    for ((agent, kind, message), (n, episode, tick)) in seen {
+        let _ = writeln!(
+            out,
+            "fault: agent {agent} ({kind}) in {n} of {} episode(s), first in episode {episode} at tick {tick}: {message}",
+            report.episodes
+        );
+    }
+    out
 }
 
 /// Left-aligned columns separated by two spaces, sized to their widest cell.
