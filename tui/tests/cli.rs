@@ -386,3 +386,51 @@ fn every_bundled_agent_refuses_a_parameter_it_does_not_read_by_name() {
         );
     }
 }
+
+#[test]
+fn serve_defaults_in_the_help_are_the_servers_default_limits() {
+    // The flags' defaults live in the binary's clap structs, the limits' in sds-serve; this ties
+    // the two through what a user reads: `sds serve --help`.
+    let d = tempfile::tempdir().unwrap();
+    let help = sds(d.path(), &["serve", "--help"]);
+    assert!(help.status.success(), "{}", text(&help));
+    let help = String::from_utf8_lossy(&help.stdout).into_owned();
+    let mut defaults = std::collections::BTreeMap::new();
+    let mut flag: Option<String> = None;
+    for line in help.lines() {
+        let t = line.trim_start();
+        if let Some(rest) = t.strip_prefix("--") {
+            flag = Some(rest.split([' ', '<']).next().unwrap_or_default().to_string());
+        }
+        if let (Some(f), Some(at)) = (&flag, line.find("[default: ")) {
+            let v = &line[at + "[default: ".len()..];
+            defaults.insert(f.clone(), v[..v.find(']').unwrap()].to_string());
+        }
+    }
+    let get = |name: &str| defaults.get(name).unwrap_or_else(|| panic!("--{name} has no default in:\n{help}")).clone();
+    let n = |name: &str| get(name).parse::<usize>().unwrap();
+    let x = |name: &str| get(name).parse::<f64>().unwrap();
+    let args = sds_serve::Args {
+        listen: get("listen"),
+        authorized_keys: None,
+        open: false,
+        scenario: get("scenario"),
+        room: None,
+        host_key: None,
+        max_sessions: n("max-sessions"),
+        max_per_address: n("max-per-address"),
+        idle_timeout: x("idle-timeout"),
+        input_rate: x("input-rate"),
+        fps: x("fps"),
+        max_pending_output: n("max-pending-output"),
+        min_ghost_seconds: x("min-ghost-seconds"),
+        max_live_players: n("max-live-players"),
+        live_ghosts: n("live-ghosts"),
+        login_grace_time: x("login-grace-time"),
+        max_unauthenticated: n("max-unauthenticated"),
+        max_unauthenticated_per_address: n("max-unauthenticated-per-address"),
+    };
+    assert_eq!(args.limits().unwrap(), sds_serve::config::Limits::default());
+    assert_eq!((args.listen.as_str(), args.scenario.as_str()), ("127.0.0.1:2222", "three_rooms"));
+    assert_eq!(defaults.len(), 14, "every defaulted flag is read: {defaults:?}");
+}
