@@ -1,6 +1,6 @@
 """Native tests of the SDK and the example, on the stubs `componentize-py bindings` writes.
 
-Run by `tui/tests/python_agent.rs`; by hand, from agents/python:
+Run by `tui/tests/it/python_agent.rs`; by hand, from agents/python:
     componentize-py -d ../wit -w agent bindings /tmp/sds-bindings
     PYTHONPATH=/tmp/sds-bindings:example python3 -m unittest test_sds_sdk
 """

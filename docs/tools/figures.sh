@@ -2,7 +2,7 @@
 # Reruns a sample of the commands behind docs/RESULTS.md and writes what they print and save into
 # OUT, one file per figure, so two builds can be compared byte for byte:
 #   docs/tools/figures.sh SDS_BINARY OUT_DIR
-# `tui/tests/figures.rs` runs it with the binary under test and compares OUT with
+# `tui/tests/it/figures.rs` runs it with the binary under test and compares OUT with
 # tests/data/figures/, which this script wrote with the binary before the crate split (issue 17).
 # Only agents whose code the split did not touch are sampled (greedy, social, the shipped DQN,
 # constant velocity on ETH/UCY); every command is seeded and runs in about a minute in all.

@@ -219,3 +219,30 @@ fn the_kernel_is_small_pure_and_its_contents_exist_once() {
         .collect();
     assert!(hits.is_empty(), "defined again outside sds-kernel: {hits:#?}");
 }
+
+#[test]
+fn each_crates_integration_tests_link_once() {
+    // Every file directly in a crate's tests/ is a test binary of its own, linked against all of
+    // the crate's dependencies (wasmtime, russh, ...): on 2 cores that is minutes of CI. So a
+    // crate's integration tests are one binary, `tests/it/main.rs` with a module per subject;
+    // a second file needs a reason: a `[[test]]` entry with `required-features` in the manifest.
+    let root = sds_tests::repo_root();
+    let mut offenders = Vec::new();
+    for m in members() {
+        let dir = root.join(&m).join("tests");
+        let Ok(entries) = fs::read_dir(&dir) else { continue };
+        let files: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".rs"))
+            .collect();
+        let manifest = fs::read_to_string(root.join(&m).join("Cargo.toml")).unwrap();
+        let gated =
+            |f: &String| manifest.contains(&format!("name = \"{}\"\nrequired-features", f.trim_end_matches(".rs")));
+        let plain = files.iter().filter(|f| !gated(f)).count();
+        if plain > 1 {
+            offenders.push(format!("{m}/tests: {files:?}"));
+        }
+    }
+    assert!(offenders.is_empty(), "more than one test binary: {offenders:#?}");
+}

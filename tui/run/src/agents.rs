@@ -175,17 +175,32 @@ pub fn parse_overrides(pairs: &[String]) -> Result<BTreeMap<String, PathBuf>> {
 /// Rewrites the kinds of the agents an override names (by agent name or by kind), so that
 /// recordings and metrics say which agent really played. File paths become absolute, because
 /// they were given relative to the working directory, not to the scenario.
+///
+/// An agent replaced by another bundled kind loses the scenario's parameters: they were written
+/// for the kind it replaces (`--agent robot=greedy` in a slot that gives rrt-mpc its predictor),
+/// and every bundled agent refuses parameters it does not read. A file keeps them, as a
+/// rebuilt or modified agent of the same kind reads the same ones. Assets are kept either way.
 pub fn apply_overrides(scenario: &mut sds_core::scenario::Scenario, overrides: &BTreeMap<String, PathBuf>) {
     for spec in scenario.agents.iter_mut() {
         let hit = overrides.get(&spec.name).or_else(|| overrides.get(&spec.kind));
         if let Some(o) = hit {
             let text = o.to_string_lossy();
-            spec.kind = if is_path(&text) {
-                std::path::absolute(o).unwrap_or_else(|_| o.clone()).display().to_string()
+            if is_path(&text) {
+                spec.kind = std::path::absolute(o).unwrap_or_else(|_| o.clone()).display().to_string();
             } else {
-                text.into_owned()
-            };
+                play_as(spec, &text);
+            }
         }
+    }
+}
+
+/// Makes `spec` an agent of the bundled `kind`: the parameters of another kind are dropped (they
+/// were written for the agent replaced, and every bundled agent refuses parameters it does not
+/// read); the same kind keeps them. Overrides and room seeding both go through here.
+pub fn play_as(spec: &mut sds_core::scenario::AgentSpec, kind: &str) {
+    if spec.kind != kind {
+        spec.kind = kind.to_string();
+        spec.params.clear();
     }
 }
 
@@ -230,6 +245,26 @@ pub fn check(file: &Path, ticks: u64) -> Result<(String, bool)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_agent_replaced_by_another_kind_loses_the_parameters_of_the_old_one() {
+        let src = "name = \"o\"\ntime_limit = 1.0\n[map]\nwidth = 100\nheight = 100\n\
+                   [[agents]]\nname = \"robot\"\nkind = \"rrt-mpc\"\nparams = { predictor = \"cv\" }\n\
+                   assets = { weights = \"w.safetensors\" }\ngoal = \"isolate\"\nspawn = { at = [50, 50] }\n";
+        let load = |_: &str| None;
+        let scenario = sds_core::scenario::parse_scenario(src, "o.toml", &load).unwrap();
+        let run = |over: &[(&str, &str)]| {
+            let mut s = scenario.clone();
+            apply_overrides(&mut s, &over.iter().map(|(k, v)| (k.to_string(), PathBuf::from(v))).collect());
+            s.agents.swap_remove(0)
+        };
+        let greedy = run(&[("robot", "greedy")]);
+        assert_eq!((greedy.kind.as_str(), greedy.params.len(), greedy.assets.len()), ("greedy", 0, 1));
+        let same = run(&[("rrt-mpc", "rrt-mpc")]);
+        assert_eq!(same.params, [("predictor".to_string(), "cv".to_string())], "the same kind keeps them");
+        let file = run(&[("robot", "./mine.wasm")]);
+        assert!(file.kind.ends_with("mine.wasm") && file.params.len() == 1, "a file keeps them: {file:?}");
+    }
 
     /// An empty component padded to `len` bytes by one custom section.
     fn padded_component(len: usize) -> Vec<u8> {

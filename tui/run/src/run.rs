@@ -278,24 +278,36 @@ pub fn headless(
 /// One line per agent and distinct fault message: how many episodes, where it first happened,
 /// and the agent's own reason. Empty when nothing faulted.
 pub fn faults(report: &RunReport) -> String {
-    // (agent, kind, message) -> (episodes, first episode, tick), in order of first appearance.
-    let mut seen: Vec<((&str, &str, String), (u64, u64, u64))> = Vec::new();
+    /// One agent's one reason, in order of first appearance.
+    struct Seen<'a> {
+        agent: &'a str,
+        kind: &'a str,
+        message: &'a str,
+        episodes: u64,
+        first: (u64, u64),
+    }
+    let mut seen: Vec<Seen<'_>> = Vec::new();
     for run in &report.runs {
         for m in &run.agents {
             let Some(f) = &m.fault else { continue };
-            let key = (m.agent.as_str(), m.kind.as_str(), f.message.clone());
-            match seen.iter_mut().find(|(k, _)| *k == key) {
-                Some((_, (n, _, _))) => *n += 1,
-                None => seen.push((key, (1, run.episode, f.tick))),
+            match seen.iter_mut().find(|s| s.agent == m.agent && s.kind == m.kind && s.message == f.message) {
+                Some(s) => s.episodes += 1,
+                None => seen.push(Seen {
+                    agent: &m.agent,
+                    kind: &m.kind,
+                    message: &f.message,
+                    episodes: 1,
+                    first: (run.episode, f.tick),
+                }),
             }
         }
     }
     let mut out = String::new();
-    for ((agent, kind, message), (n, episode, tick)) in seen {
+    for s in seen {
         let _ = writeln!(
             out,
-            "fault: agent {agent} ({kind}) in {n} of {} episode(s), first in episode {episode} at tick {tick}: {message}",
-            report.episodes
+            "fault: agent {} ({}) in {} of {} episode(s), first in episode {} at tick {}: {}",
+            s.agent, s.kind, s.episodes, report.episodes, s.first.0, s.first.1, s.message
         );
     }
     out

@@ -36,15 +36,10 @@ pub fn single_player(scenario: &Scenario, kind: &str) -> Scenario {
         // Seeded players are pedestrians: a grid-moving start (the dqn agent's 10 px moves) is
         // that agent's formulation, not the crowd's, so a player of another kind walks.
         let kinematics = if a.kind == kind { a.kinematics } else { Kinematics::Unicycle };
-        AgentSpec {
-            kind: kind.into(),
-            kinematics,
-            human: false,
-            goal: GoalSpec::Random,
-            name: format!("{kind}-player"),
-            spawn,
-            ..a
-        }
+        let mut player =
+            AgentSpec { kinematics, human: false, goal: GoalSpec::Random, name: format!("{kind}-player"), spawn, ..a };
+        crate::agents::play_as(&mut player, kind);
+        player
     });
     Scenario { agents: spec.into_iter().collect(), ..scenario.clone() }
 }

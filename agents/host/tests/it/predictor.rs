@@ -9,7 +9,6 @@ use sds_core::agent::{ActOutput, AgentConfig, AgentFault, AgentInfo, Asset, Cont
 use sds_core::dynamics::Action;
 use sds_core::episode::Episode;
 use sds_core::goal::GoalKind;
-use sds_core::scenario::parse_scenario;
 use sds_host::{Host, HostConfig, Limits};
 use sds_planning::{History, P2, Predictor, Seen, State};
 use sds_predictor::{FeatureConfig, GoalScope, ModelSet, PredictorModel, RnnPredictor};
@@ -102,11 +101,7 @@ fn wasm_and_native_agree_with_the_goal_free_residual_ethucy_model() {
 }
 
 fn check_agreement(scenario_text: &str, bytes: Vec<u8>) {
-    let load_map = |name: &str| {
-        let file = format!("{}/../../scenarios/maps/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        std::fs::read_to_string(&file).ok().map(|text| (file, text))
-    };
-    let scenario = parse_scenario(scenario_text, "rnn_agreement.toml", &load_map).expect("scenario parses");
+    let scenario = crate::support::scenario(scenario_text, "rnn_agreement.toml");
     let mut episode = Episode::new(&scenario, &[], 9).expect("agents spawn");
     episode.setups[0].config.assets.push(Asset { name: "model".into(), data: bytes.clone() });
 

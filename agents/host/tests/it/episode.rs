@@ -3,7 +3,6 @@
 
 use sds_core::agent::{Controller, FaultKind, Outcome};
 use sds_core::episode::{Episode, EpisodeResult, run_episode};
-use sds_core::scenario::parse_scenario;
 use sds_core::world::Event;
 use sds_host::{Host, HostConfig, Limits};
 
@@ -34,11 +33,7 @@ spawn = { at = [100, 100] }
 "#;
 
 fn run(host: &Host) -> EpisodeResult {
-    let load_map = |name: &str| {
-        let file = format!("{}/../../scenarios/maps/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        std::fs::read_to_string(&file).ok().map(|text| (file, text))
-    };
-    let scenario = parse_scenario(SCENARIO, "sandbox.toml", &load_map).expect("scenario parses");
+    let scenario = crate::support::scenario(SCENARIO, "sandbox.toml");
     let episode = Episode::new(&scenario, &[], 11).expect("agents spawn");
     let mut controllers: Vec<Box<dyn Controller>> = episode
         .setups

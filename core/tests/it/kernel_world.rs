@@ -7,7 +7,7 @@ use sds_kernel::world;
 
 #[test]
 fn the_kernels_three_rooms_is_the_bundled_map() {
-    let map = parse_map(include_str!("../../scenarios/maps/three_rooms.toml"), "three_rooms.toml").unwrap();
+    let map = parse_map(include_str!("../../../scenarios/maps/three_rooms.toml"), "three_rooms.toml").unwrap();
     assert_eq!((map.width, map.height), (world::WIDTH, world::HEIGHT));
     let walls: Vec<Rect> = world::WALLS.iter().map(|&[x, y, w, h]| Rect::from_xywh(x, y, w, h)).collect();
     assert_eq!(map.walls, walls);

@@ -4,7 +4,6 @@
 use sds_core::agent::{Asset, Controller};
 use sds_core::dynamics::{Action, GridMove};
 use sds_core::episode::Episode;
-use sds_core::scenario::parse_scenario;
 use sds_dqn::{Checkpoint, CheckpointMeta, FeatureKind, FeatureSpec, PAPER_HIDDEN, QNet, features};
 use sds_host::{Host, HostConfig, Limits};
 use sds_nn::Rng;
@@ -53,11 +52,7 @@ fn check_agreement(kind: FeatureKind, position_cells: usize, seed: u64) -> usize
         extra: Default::default(),
     };
     let weights = Checkpoint { net: net.clone(), meta }.to_bytes();
-    let load_map = |name: &str| {
-        let file = format!("{}/../../scenarios/maps/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        std::fs::read_to_string(&file).ok().map(|text| (file, text))
-    };
-    let scenario = parse_scenario(SCENARIO, "dqn_agreement.toml", &load_map).expect("scenario parses");
+    let scenario = crate::support::scenario(SCENARIO, "dqn_agreement.toml");
     let mut episode = Episode::new(&scenario, &[], 3).expect("agents spawn");
     episode.setups[0].config.assets.push(Asset { name: "weights".into(), data: weights });
     let host = Host::new(HostConfig::default()).expect("engine");
