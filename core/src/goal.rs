@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::Vec2;
 
-pub use sds_kernel::GoalKind;
+pub use sds_kernel::{GoalKind, GoalRules};
 
 /// A goal with its target position, where it has one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -13,39 +13,6 @@ pub struct Goal {
     pub kind: GoalKind,
     /// Gem or point position; `None` for isolate and socialize.
     pub target: Option<Vec2>,
-}
-
-/// The numbers that make isolate and socialize measurable, and what "reached" means.
-///
-/// Distances are centre to centre, in pixels; holds are in ticks.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct GoalRules {
-    /// A target counts as reached when the agent's centre is this close to it.
-    pub reach_distance: f64,
-    /// Isolate: the nearest other agent must be at least this far away...
-    pub isolate_distance: f64,
-    /// ...for this many consecutive ticks.
-    pub isolate_hold: u32,
-    /// Socialize: some other agent must be at most this far away, with no contact...
-    pub socialize_distance: f64,
-    /// ...for this many consecutive ticks.
-    pub socialize_hold: u32,
-    /// Social-distancing threshold for the personal-space metric.
-    pub personal_space: f64,
-}
-
-impl Default for GoalRules {
-    fn default() -> Self {
-        Self {
-            reach_distance: 15.0,
-            isolate_distance: 150.0,
-            isolate_hold: 180,
-            socialize_distance: 50.0,
-            socialize_hold: 180,
-            personal_space: 40.0,
-        }
-    }
 }
 
 /// Per-agent progress state for goal evaluation; plain data so snapshots capture it.

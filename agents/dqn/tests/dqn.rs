@@ -7,7 +7,8 @@ use sds_dqn::{
     argmax, features, move_reward, reward,
 };
 use sds_nn::Rng;
-use sds_sdk::{Agent, Config, Goal, GoalKind, GoalRules, Kinematics, StaticMap};
+use sds_sdk::kernel::GoalRules;
+use sds_sdk::{Agent, Config, Goal, GoalKind, Kinematics, StaticMap};
 
 fn check_reward(case: RewardCase, distance: f64, want: f32) {
     let got = reward(&RewardConfig::paper(15_000.0, 600.0), case, distance);
@@ -146,14 +147,7 @@ fn config(weights: Option<Vec<u8>>, step: f64) -> Config {
         radius: 10.0,
         goal: Goal { kind: GoalKind::Point, target: Some(sds_sdk::Vec2::new(150.0, 500.0)) },
         map: StaticMap { width: 600.0, height: 600.0, walls: vec![], gems: vec![], rooms: vec![] },
-        rules: GoalRules {
-            reach_distance: 15.0,
-            isolate_distance: 150.0,
-            isolate_hold: 180,
-            socialize_distance: 60.0,
-            socialize_hold: 180,
-            personal_space: 40.0,
-        },
+        rules: GoalRules { socialize_distance: 60.0, ..GoalRules::default() }.into(),
         params: vec![],
         seed: 0,
         assets: weights.map(|data| vec![sds_sdk::Asset { name: "weights".into(), data }]).unwrap_or_default(),

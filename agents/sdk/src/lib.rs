@@ -91,6 +91,32 @@ impl From<kernel::GemColor> for GemColor {
     }
 }
 
+impl From<&GoalRules> for kernel::GoalRules {
+    fn from(r: &GoalRules) -> Self {
+        kernel::GoalRules {
+            reach_distance: r.reach_distance,
+            isolate_distance: r.isolate_distance,
+            isolate_hold: r.isolate_hold,
+            socialize_distance: r.socialize_distance,
+            socialize_hold: r.socialize_hold,
+            personal_space: r.personal_space,
+        }
+    }
+}
+
+impl From<kernel::GoalRules> for GoalRules {
+    fn from(r: kernel::GoalRules) -> Self {
+        GoalRules {
+            reach_distance: r.reach_distance,
+            isolate_distance: r.isolate_distance,
+            isolate_hold: r.isolate_hold,
+            socialize_distance: r.socialize_distance,
+            socialize_hold: r.socialize_hold,
+            personal_space: r.personal_space,
+        }
+    }
+}
+
 /// The interface version this SDK speaks (the WIT package version).
 pub const INTERFACE_VERSION: &str = "sds:agent@0.1.0";
 

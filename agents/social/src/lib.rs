@@ -146,14 +146,7 @@ pub fn setup_from(config: &sdk::Config) -> Setup {
             walls: m.walls.iter().map(rect).collect(),
             gems: m.gems.iter().map(|g| Gem { color: g.color.into(), position: vec(&g.position) }).collect(),
         },
-        rules: Rules {
-            reach_distance: r.reach_distance,
-            isolate_distance: r.isolate_distance,
-            isolate_hold: r.isolate_hold,
-            socialize_distance: r.socialize_distance,
-            socialize_hold: r.socialize_hold,
-            personal_space: r.personal_space,
-        },
+        rules: r.into(),
         seed: config.seed,
     }
 }
@@ -182,14 +175,7 @@ mod tests {
                 gems: vec![sdk::Gem { color: sdk::GemColor::Red, position: v(520.0, 80.0), radius: 8.0 }],
                 rooms: vec![],
             },
-            rules: sdk::GoalRules {
-                reach_distance: 15.0,
-                isolate_distance: 150.0,
-                isolate_hold: 180,
-                socialize_distance: 50.0,
-                socialize_hold: 180,
-                personal_space: 40.0,
-            },
+            rules: sdk::kernel::GoalRules::default().into(),
             params: params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
             seed: 7,
             assets: vec![],

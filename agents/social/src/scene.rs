@@ -82,35 +82,8 @@ impl MapInfo {
     }
 }
 
-/// When goals count as reached; distances are centre to centre in pixels, holds in ticks.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rules {
-    /// A target is reached when the centre is this close.
-    pub reach_distance: f64,
-    /// Isolate: nearest other at least this far...
-    pub isolate_distance: f64,
-    /// ...for this many ticks.
-    pub isolate_hold: u32,
-    /// Socialize: some other at most this far, without contact...
-    pub socialize_distance: f64,
-    /// ...for this many ticks.
-    pub socialize_hold: u32,
-    /// The social-distancing threshold the metrics use.
-    pub personal_space: f64,
-}
-
-impl Default for Rules {
-    fn default() -> Self {
-        Self {
-            reach_distance: 15.0,
-            isolate_distance: 150.0,
-            isolate_hold: 180,
-            socialize_distance: 50.0,
-            socialize_hold: 180,
-            personal_space: 40.0,
-        }
-    }
-}
+/// When goals count as reached: the simulator's own rules, from the shared kernel.
+pub use sds_sdk::kernel::GoalRules as Rules;
 
 /// Everything the brain is told once, before the first tick.
 #[derive(Debug, Clone, PartialEq)]

@@ -37,24 +37,14 @@ pub struct Goals {
     picked_at: Option<u64>,
 }
 
+/// The scenario name of the goal of reaching a gem of colour `c`.
 fn gem_name(c: GemColor) -> &'static str {
-    match c {
-        GemColor::Blue => "blue-gem",
-        GemColor::Green => "green-gem",
-        GemColor::Red => "red-gem",
-    }
+    sds_sdk::kernel::GoalKind::reach(c.into()).name()
 }
 
 /// The goal's scenario name.
 pub fn goal_name(kind: GoalKind) -> &'static str {
-    match kind {
-        GoalKind::BlueGem => "blue-gem",
-        GoalKind::GreenGem => "green-gem",
-        GoalKind::RedGem => "red-gem",
-        GoalKind::Isolate => "isolate",
-        GoalKind::Socialize => "socialize",
-        GoalKind::Point => "point",
-    }
+    sds_sdk::kernel::GoalKind::from(kind).name()
 }
 
 impl Goals {

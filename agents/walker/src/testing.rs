@@ -36,14 +36,7 @@ pub fn open() -> StaticMap {
 
 /// The scenario defaults for goal rules.
 pub fn rules() -> GoalRules {
-    GoalRules {
-        reach_distance: 15.0,
-        isolate_distance: 150.0,
-        isolate_hold: 180,
-        socialize_distance: 50.0,
-        socialize_hold: 180,
-        personal_space: 40.0,
-    }
+    sds_sdk::kernel::GoalRules::default().into()
 }
 
 /// A goal of `kind`, with `target` for point goals.

@@ -1,4 +1,5 @@
-//! The goal vocabulary: the paper's five social goals, a bare target point, and gem colours.
+//! The goal vocabulary: the paper's five social goals, a bare target point, gem colours, and
+//! the rules that make the goals measurable.
 //!
 //! One enum for the simulator, the scripted players and the planners; the WIT interface's own
 //! generated enums convert into these in the guest SDK.
@@ -94,6 +95,41 @@ impl GoalKind {
             GemColor::Blue => GoalKind::BlueGem,
             GemColor::Green => GoalKind::GreenGem,
             GemColor::Red => GoalKind::RedGem,
+        }
+    }
+}
+
+/// The numbers that make isolate and socialize measurable, and what "reached" means.
+///
+/// Distances are centre to centre, in pixels; holds are in ticks. The defaults are the
+/// scenario files' (docs/DESIGN.md, "Goals").
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct GoalRules {
+    /// A target counts as reached when the agent's centre is this close to it.
+    pub reach_distance: f64,
+    /// Isolate: the nearest other agent must be at least this far away...
+    pub isolate_distance: f64,
+    /// ...for this many consecutive ticks.
+    pub isolate_hold: u32,
+    /// Socialize: some other agent must be at most this far away, with no contact...
+    pub socialize_distance: f64,
+    /// ...for this many consecutive ticks.
+    pub socialize_hold: u32,
+    /// Social-distancing threshold for the personal-space metric.
+    pub personal_space: f64,
+}
+
+impl Default for GoalRules {
+    fn default() -> Self {
+        Self {
+            reach_distance: 15.0,
+            isolate_distance: 150.0,
+            isolate_hold: 180,
+            socialize_distance: 50.0,
+            socialize_hold: 180,
+            personal_space: 40.0,
         }
     }
 }

@@ -11,6 +11,6 @@ pub mod rng;
 pub mod unicycle;
 pub mod world;
 
-pub use goal::{GemColor, GoalKind};
+pub use goal::{GemColor, GoalKind, GoalRules};
 pub use rng::{SplitMix64, Xoshiro256, derive_seed, hash_str, splitmix64};
 pub use unicycle::{unicycle_step, wrap_degrees, wrap_degrees_rounding};

@@ -186,7 +186,8 @@ fn the_kernel_is_small_pure_and_its_contents_exist_once() {
         &["std::fs", "std::net", "std::time", "std::thread", "std::env", "HashMap", "sds_core", "wit_bindgen"],
     );
     // What the kernel holds is defined nowhere else: the angle wrap, the seeded generators'
-    // arithmetic, the goal and gem enums, the three-rooms walls. (The WIT's generated enums
+    // arithmetic, the goal and gem enums and their names, the goal rules' defaults, the
+    // three-rooms walls. (The WIT's generated enums
     // live in `sds-sdk`'s bindings, which are not source files.)
     let defining = [
         "fn wrap_degrees",
@@ -198,6 +199,9 @@ fn the_kernel_is_small_pure_and_its_contents_exist_once() {
         "enum GemColor",
         "enum SocialGoal",
         "290.0, 240.0, 20.0",
+        "reach_distance: 15.0",
+        "\"blue-gem\" =>",
+        "=> \"blue-gem\"",
     ];
     let root = sds_tests::repo_root();
     let mut files = Vec::new();
