@@ -14,7 +14,10 @@
 //! (so the QP is always feasible and the violation it cannot avoid is as small as possible), an
 //! asymmetric proxemic Gaussian cost (wider in the other's direction of travel), stop and
 //! reverse plans among the SCP's starts (yielding is a legal action), and a safety filter that
-//! replaces a first action leading into contact by the safest of a few held primitives.
+//! replaces a first action leading into contact by the safest of a few held primitives. A
+//! closing guard (`closing_gap`, off by default) is the last step: within that gap of contact the
+//! applied action may not move the disc towards anyone, since the core blames a contact onset on
+//! whoever's own move closed in more.
 //!
 //! Ticks follow one another closely, so each starts where the last one ended: its plan is among
 //! the SCP's starting plans, as it was or (`warm_shift`) shifted by the tick that has passed, and
@@ -90,6 +93,13 @@ pub struct MpcConfig {
     /// Ticks between two ticks whose wall half-planes enter the QP (the first tick always
     /// does); the merit still checks the wall margin at every tick.
     pub wall_stride: usize,
+    /// Gap beyond contact, pixels, inside which the applied action may not close in on a
+    /// neighbour ([`Mpc::closing_guard`]); 0 turns the guard off.
+    pub closing_gap: f64,
+    /// When the closing guard steps in, move away from the neighbours it watches (the held speed,
+    /// forward or back, that keeps the largest predicted gap over the next [`ESCAPE_TICKS`]) instead of
+    /// only slowing or stopping; the safety filter's primitives must then not close in either.
+    pub closing_escape: bool,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -160,6 +170,8 @@ impl MpcConfig {
             warm_trust: false,
             qp_equilibrate: true,
             wall_stride: 1,
+            closing_gap: 0.0,
+            closing_escape: false,
         }
     }
 
@@ -293,6 +305,17 @@ const FILTER_TICKS: usize = 30;
 
 /// Predicted gap beyond contact, pixels, under which the safety filter steps in.
 const FILTER_GAP: f64 = 3.0;
+
+/// Displacement per tick (px) below which the closing guard counts the disc as standing: well
+/// under the core's own threshold for standing at a contact onset (0.05 px).
+const CLOSING_STANDING: f64 = 0.01;
+
+/// Share of its displacement by which a move must point away from a neighbour the closing guard
+/// watches: a margin for the line moving with the neighbour during the tick.
+const CLOSING_AWAY: f64 = 0.1;
+
+/// Ticks over which the escaping closing guard compares held speeds: a fifth of a second.
+const ESCAPE_TICKS: usize = 12;
 
 /// Bounds on a carried-over trust region, as multiples of [`MpcConfig::trust`].
 const WARM_TRUST_MIN: f64 = 0.25;
@@ -763,7 +786,7 @@ impl Mpc {
         }
         // A failed solve alone is no reason to brake: the starting plan may be perfectly safe.
         if failed && accepted == 0 && initial_violation > 0.0 && !self.cfg.safety_filter {
-            let action = self.wall_guard(p, self.fallback(p));
+            let action = self.closing_guard(p, self.wall_guard(p, self.fallback(p)));
             self.reset();
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
@@ -774,7 +797,7 @@ impl Mpc {
             && let Some(action) = self.filter(p, &u)
         {
             // The plan is kept as the next warm start: the filter overrides one tick at a time.
-            let action = self.wall_guard(p, action);
+            let action = self.closing_guard(p, self.wall_guard(p, action));
             self.keep_warm(u, trust);
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
@@ -784,7 +807,7 @@ impl Mpc {
         let ro = self.rollout(p.state, &u, false);
         let cost = self.evaluate(p, &u, &ro).cost;
         self.keep_warm(u.clone(), trust);
-        let action = self.wall_guard(p, u[0]);
+        let action = self.closing_guard(p, self.wall_guard(p, u[0]));
         MpcOutput { action, plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted } }
     }
 
@@ -831,6 +854,11 @@ impl Mpc {
                 if !ok {
                     continue;
                 }
+                // With the escaping guard, a primitive that closes in now is no way out.
+                let watched = self.cfg.closing_gap > 0.0 && self.cfg.closing_escape;
+                if watched && !self.closing_ok(p, v, w) {
+                    continue;
+                }
                 // Clearance beyond the threshold buys nothing more; then stay close to the plan.
                 let score = g.min(FILTER_GAP);
                 let near = (v - first.0).abs() + (w - first.1).abs();
@@ -852,6 +880,82 @@ impl Mpc {
         let s = unicycle_tick(p.state, v, w);
         let next = p.map.nearest_wall(P2::new(s.x, s.y)).0;
         if next < p.radius + WALL_GUARD && next < now { (0.0, w) } else { (v, w) }
+    }
+
+    /// Whether moving by `v` this tick keeps clear of closing in on anyone within
+    /// [`MpcConfig::closing_gap`] of contact: the tick's displacement must point away from each
+    /// such neighbour (where they are predicted next tick, and where they are now), along the line
+    /// from where the tick ends. At a contact onset the core blames whoever's own displacement
+    /// closed in more along that line (`contact_blame`), so a disc that moves away from everyone
+    /// it could touch, or stands, is never the one at fault.
+    fn closing_ok(&self, p: &MpcProblem<'_>, v: f64, w: f64) -> bool {
+        let me0 = P2::new(p.state.x, p.state.y);
+        let s = unicycle_tick(p.state, v, w);
+        let me1 = P2::new(s.x, s.y);
+        let m = me1 - me0;
+        if m.norm() < CLOSING_STANDING {
+            return true;
+        }
+        for o in p.others.iter().take(self.cfg.max_agents) {
+            let Some(&next) = o.positions.first() else { continue };
+            // Where they are now: the forecast's first step taken back.
+            let now = o.positions.get(1).map_or(next, |&after| next - (after - next));
+            let reach = p.radius + o.radius + self.cfg.closing_gap;
+            for a in [next, now] {
+                let line = a - me1;
+                let d = line.norm();
+                if d < reach && (d < 1e-9 || m.dot(line) / d > -CLOSING_AWAY * m.norm()) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// The guard against closing in: an action that would move the disc towards a neighbour
+    /// within [`MpcConfig::closing_gap`] of contact is slowed to half, and if that still closes
+    /// in, to a stop (its turn is kept). Off when the gap is 0.
+    fn closing_guard(&self, p: &MpcProblem<'_>, (v, w): (f64, f64)) -> (f64, f64) {
+        if self.cfg.closing_gap <= 0.0 || self.closing_ok(p, v, w) {
+            return (v, w);
+        }
+        if self.closing_ok(p, 0.5 * v, w) {
+            return (0.5 * v, w);
+        }
+        if !self.cfg.closing_escape {
+            return (0.0, w);
+        }
+        // Standing is never at fault, but someone walking in still touches: of the held speeds
+        // that move away from everyone watched (and not onto a wall), the one that keeps the
+        // largest predicted gap over the next ticks, if it beats standing's.
+        let gap = |v: f64| self.short_clearance(p, v, w);
+        let mut best = (0.0, gap(0.0));
+        for cand in [-2.0, -1.0, 1.0, 2.0] {
+            if self.closing_ok(p, cand, w) && self.wall_guard(p, (cand, w)).0 == cand {
+                let g = gap(cand);
+                if g > best.1 + 1e-9 {
+                    best = (cand, g);
+                }
+            }
+        }
+        (best.0, w)
+    }
+
+    /// The smallest predicted gap beyond contact over the next [`ESCAPE_TICKS`] ticks, holding
+    /// `(v, w)`.
+    fn short_clearance(&self, p: &MpcProblem<'_>, v: f64, w: f64) -> f64 {
+        let mut s = p.state;
+        let mut gap = f64::INFINITY;
+        for j in 0..ESCAPE_TICKS {
+            s = unicycle_tick(s, v, w);
+            let q = P2::new(s.x, s.y);
+            for o in p.others.iter().take(self.cfg.max_agents) {
+                if let Some(a) = Self::predicted(o, j) {
+                    gap = gap.min(q.dist(a) - p.radius - o.radius);
+                }
+            }
+        }
+        gap
     }
 
     /// Brake and turn away from the nearest wall or agent.
@@ -976,4 +1080,57 @@ pub fn reference_along(path: &[P2], from: P2, cursor: &mut usize, spacing: f64, 
         out.push(path[seg] + (path[seg + 1] - path[seg]) * t);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Neighbours who stand where they are for the whole horizon.
+    fn standing(at: &[P2], ticks: usize) -> Vec<Prediction> {
+        at.iter()
+            .enumerate()
+            .map(|(i, &a)| Prediction {
+                id: i as u32,
+                radius: 10.0,
+                actions: vec![(0.0, 0.0); ticks],
+                positions: vec![a; ticks],
+            })
+            .collect()
+    }
+
+    fn guarded(gap: f64, escape: bool, at: &[P2], action: (f64, f64)) -> (f64, f64) {
+        let mpc = Mpc::new(MpcConfig { closing_gap: gap, closing_escape: escape, ..MpcConfig::social() });
+        let map = Obstacles::new(1000.0, 1000.0, Vec::new(), 15.0);
+        let others = standing(at, mpc.cfg.horizon_ticks());
+        let reference = [P2::new(600.0, 500.0)];
+        let p = MpcProblem {
+            state: State { x: 500.0, y: 500.0, theta: 0.0 },
+            last_action: (0.0, 0.0),
+            radius: 10.0,
+            reference: &reference,
+            map: &map,
+            others: &others,
+        };
+        mpc.closing_guard(&p, action)
+    }
+
+    #[test]
+    fn the_closing_guard_stops_a_disc_driving_at_someone_within_its_gap() {
+        let ahead = [P2::new(521.5, 500.0)];
+        assert_eq!(guarded(2.0, false, &ahead, (2.0, 1.0)), (0.0, 1.0));
+        // Off, or with the neighbour beyond the gap, the action stands.
+        assert_eq!(guarded(0.0, false, &ahead, (2.0, 1.0)), (2.0, 1.0));
+        assert_eq!(guarded(2.0, false, &[P2::new(530.0, 500.0)], (2.0, 1.0)), (2.0, 1.0));
+        // Moving away from someone close behind is no closing in.
+        assert_eq!(guarded(2.0, false, &[P2::new(478.5, 500.0)], (2.0, 1.0)), (2.0, 1.0));
+    }
+
+    #[test]
+    fn the_escaping_guard_backs_away_unless_someone_is_behind_too() {
+        let (v, _) = guarded(2.0, true, &[P2::new(521.5, 500.0)], (2.0, 0.0));
+        assert!(v < 0.0, "backs away, not {v}");
+        let both = [P2::new(521.5, 500.0), P2::new(478.5, 500.0)];
+        assert_eq!(guarded(2.0, true, &both, (2.0, 0.0)), (0.0, 0.0));
+    }
 }

@@ -21,7 +21,11 @@
 //! they block it, 0.2; 0 never does); the SCP's `warm_shift` (start each tick from the last
 //! plan moved on by one tick), `warm_trust` (and from the trust region the last tick ended
 //! with), `wall_stride` (ticks between two ticks whose wall half-planes enter the QP) and
-//! `qp_equilibrate` (clarabel rescales each QP);
+//! `qp_equilibrate` (clarabel rescales each QP); the closing guard's `closing_gap` (px beyond
+//! contact inside which the action applied may not move towards a neighbour: it is halved, or
+//! the disc stands; 0, the default, turns it off) and `closing_escape` (`true`: back or drive
+//! away instead of standing when that keeps a larger predicted gap, and no filter primitive may
+//! close in);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -170,6 +174,8 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         warm_trust: param(config, "warm_trust", d.warm_trust)?,
         qp_equilibrate: param(config, "qp_equilibrate", d.qp_equilibrate)?,
         wall_stride: count(config, "wall_stride", d.wall_stride, 1)?,
+        closing_gap: number(config, "closing_gap", d.closing_gap, 0.0, true)?,
+        closing_escape: param(config, "closing_escape", d.closing_escape)?,
     })
 }
 
@@ -478,8 +484,10 @@ fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 32] = [
+pub const PARAMETERS: [&str; 34] = [
     "clearance",
+    "closing_escape",
+    "closing_gap",
     "growth",
     "horizon",
     "iterations",
