@@ -96,6 +96,10 @@ pub struct MpcConfig {
     /// Gap beyond contact, pixels, inside which the applied action may not close in on a
     /// neighbour ([`Mpc::closing_guard`]); 0 turns the guard off.
     pub closing_gap: f64,
+    /// The closing guard's gap from someone predicted to stand, pixels (at most `closing_gap`); it
+    /// grows linearly to `closing_gap` at a predicted speed of [`CLOSING_WALKING`] px/tick. A standing person's
+    /// forecast is nearly exact, and a full gap against them forbids passing close by.
+    pub closing_standing_gap: f64,
     /// When the closing guard steps in, move away from the neighbours it watches (the held speed,
     /// forward or back, that keeps the largest predicted gap over the next [`ESCAPE_TICKS`]) instead of
     /// only slowing or stopping; the safety filter's primitives must then not close in either.
@@ -171,6 +175,7 @@ impl MpcConfig {
             qp_equilibrate: true,
             wall_stride: 1,
             closing_gap: 0.0,
+            closing_standing_gap: 2.0,
             closing_escape: false,
         }
     }
@@ -313,6 +318,9 @@ const CLOSING_STANDING: f64 = 0.01;
 /// Share of its displacement by which a move must point away from a neighbour the closing guard
 /// watches: a margin for the line moving with the neighbour during the tick.
 const CLOSING_AWAY: f64 = 0.1;
+
+/// Predicted speed (px/tick) from which the closing guard keeps its full gap.
+const CLOSING_WALKING: f64 = 1.0;
 
 /// Ticks over which the escaping closing guard compares held speeds: a fifth of a second.
 const ESCAPE_TICKS: usize = 12;
@@ -900,7 +908,10 @@ impl Mpc {
             let Some(&next) = o.positions.first() else { continue };
             // Where they are now: the forecast's first step taken back.
             let now = o.positions.get(1).map_or(next, |&after| next - (after - next));
-            let reach = p.radius + o.radius + self.cfg.closing_gap;
+            let speed = (next - now).norm();
+            let gap = self.cfg.closing_standing_gap.min(self.cfg.closing_gap);
+            let gap = gap + (self.cfg.closing_gap - gap) * (speed / CLOSING_WALKING).min(1.0);
+            let reach = p.radius + o.radius + gap;
             for a in [next, now] {
                 let line = a - me1;
                 let d = line.norm();
@@ -1124,6 +1135,37 @@ mod tests {
         assert_eq!(guarded(2.0, false, &[P2::new(530.0, 500.0)], (2.0, 1.0)), (2.0, 1.0));
         // Moving away from someone close behind is no closing in.
         assert_eq!(guarded(2.0, false, &[P2::new(478.5, 500.0)], (2.0, 1.0)), (2.0, 1.0));
+    }
+
+    #[test]
+    fn someone_standing_may_be_passed_closer_than_someone_walking() {
+        let ahead = [P2::new(521.5, 500.0)];
+        // Half a pixel per tick towards them ends 21 px from their centre: inside the 2 px gap,
+        // outside a standing gap of 0.5 px.
+        assert_eq!(guarded(2.0, false, &ahead, (0.5, 0.0)), (0.0, 0.0));
+        let mpc = Mpc::new(MpcConfig { closing_gap: 2.0, closing_standing_gap: 0.5, ..MpcConfig::social() });
+        let map = Obstacles::new(1000.0, 1000.0, Vec::new(), 15.0);
+        let reference = [P2::new(600.0, 500.0)];
+        let still = standing(&ahead, mpc.cfg.horizon_ticks());
+        // The same neighbour walking at 1 px/tick across the robot's heading keeps the full gap.
+        let walking: Vec<Prediction> = still
+            .iter()
+            .map(|o| Prediction {
+                positions: (1..=60).map(|j| P2::new(521.5, 500.0 + j as f64)).collect(),
+                ..o.clone()
+            })
+            .collect();
+        for (others, want) in [(&still, (0.5, 0.0)), (&walking, (0.0, 0.0))] {
+            let p = MpcProblem {
+                state: State { x: 500.0, y: 500.0, theta: 0.0 },
+                last_action: (0.0, 0.0),
+                radius: 10.0,
+                reference: &reference,
+                map: &map,
+                others,
+            };
+            assert_eq!(mpc.closing_guard(&p, (0.5, 0.0)), want);
+        }
     }
 
     #[test]

@@ -23,7 +23,8 @@
 //! with), `wall_stride` (ticks between two ticks whose wall half-planes enter the QP) and
 //! `qp_equilibrate` (clarabel rescales each QP); the closing guard's `closing_gap` (px beyond
 //! contact inside which the action applied may not move towards a neighbour: it is halved, or
-//! the disc stands; 0, the default, turns it off) and `closing_escape` (`true`: back or drive
+//! the disc stands; 0, the default, turns it off), `closing_standing_gap` (the gap from someone
+//! standing, at most `closing_gap`, growing to it at 1 px/tick; 2) and `closing_escape` (`true`: back or drive
 //! away instead of standing when that keeps a larger predicted gap, and no filter primitive may
 //! close in);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
@@ -175,6 +176,7 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         qp_equilibrate: param(config, "qp_equilibrate", d.qp_equilibrate)?,
         wall_stride: count(config, "wall_stride", d.wall_stride, 1)?,
         closing_gap: number(config, "closing_gap", d.closing_gap, 0.0, true)?,
+        closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
         closing_escape: param(config, "closing_escape", d.closing_escape)?,
     })
 }
@@ -484,10 +486,11 @@ fn social_goal(kind: GoalKind) -> Option<SocialGoal> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 34] = [
+pub const PARAMETERS: [&str; 35] = [
     "clearance",
     "closing_escape",
     "closing_gap",
+    "closing_standing_gap",
     "growth",
     "horizon",
     "iterations",
