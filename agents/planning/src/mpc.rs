@@ -15,9 +15,9 @@
 //! asymmetric proxemic Gaussian cost (wider in the other's direction of travel), stop and
 //! reverse plans among the SCP's starts (yielding is a legal action), and a safety filter that
 //! replaces a first action leading into contact by the safest of a few held primitives. A
-//! closing guard (`closing_gap`, off by default) is the last step: within that gap of contact the
-//! applied action may not move the disc towards anyone, since the core blames a contact onset on
-//! whoever's own move closed in more.
+//! closing guard (`closing_gap`; the social preset's, off in the faithful one) is the last step:
+//! within that gap of contact the applied action may not move the disc towards anyone, since the
+//! core blames a contact onset on whoever's own move closed in more.
 //!
 //! Ticks follow one another closely, so each starts where the last one ended: its plan is among
 //! the SCP's starting plans, as it was or (`warm_shift`) shifted by the tick that has passed, and
@@ -211,6 +211,12 @@ impl MpcConfig {
             warm_trust: false,
             qp_equilibrate: false,
             wall_stride: 3,
+            // Chosen on validation rooms (docs/RESULTS.md, "The closing guard"): within 2 px of
+            // contact with someone walking (0.5 px with someone standing) the applied action may
+            // not move towards them, and backs away when that keeps a larger gap than standing.
+            closing_gap: 2.0,
+            closing_standing_gap: 0.5,
+            closing_escape: true,
             ..Self::faithful()
         }
     }
@@ -1111,7 +1117,9 @@ mod tests {
     }
 
     fn guarded(gap: f64, escape: bool, at: &[P2], action: (f64, f64)) -> (f64, f64) {
-        let mpc = Mpc::new(MpcConfig { closing_gap: gap, closing_escape: escape, ..MpcConfig::social() });
+        let cfg =
+            MpcConfig { closing_gap: gap, closing_standing_gap: 2.0, closing_escape: escape, ..MpcConfig::social() };
+        let mpc = Mpc::new(cfg);
         let map = Obstacles::new(1000.0, 1000.0, Vec::new(), 15.0);
         let others = standing(at, mpc.cfg.horizon_ticks());
         let reference = [P2::new(600.0, 500.0)];
@@ -1143,7 +1151,12 @@ mod tests {
         // Half a pixel per tick towards them ends 21 px from their centre: inside the 2 px gap,
         // outside a standing gap of 0.5 px.
         assert_eq!(guarded(2.0, false, &ahead, (0.5, 0.0)), (0.0, 0.0));
-        let mpc = Mpc::new(MpcConfig { closing_gap: 2.0, closing_standing_gap: 0.5, ..MpcConfig::social() });
+        let mpc = Mpc::new(MpcConfig {
+            closing_gap: 2.0,
+            closing_standing_gap: 0.5,
+            closing_escape: false,
+            ..MpcConfig::social()
+        });
         let map = Obstacles::new(1000.0, 1000.0, Vec::new(), 15.0);
         let reference = [P2::new(600.0, 500.0)];
         let still = standing(&ahead, mpc.cfg.horizon_ticks());

@@ -23,10 +23,10 @@
 //! with), `wall_stride` (ticks between two ticks whose wall half-planes enter the QP) and
 //! `qp_equilibrate` (clarabel rescales each QP); the closing guard's `closing_gap` (px beyond
 //! contact inside which the action applied may not move towards a neighbour: it is halved, or
-//! the disc stands; 0, the default, turns it off), `closing_standing_gap` (the gap from someone
-//! standing, at most `closing_gap`, growing to it at 1 px/tick; 2) and `closing_escape` (`true`: back or drive
-//! away instead of standing when that keeps a larger predicted gap, and no filter primitive may
-//! close in);
+//! the disc stands; social 2, faithful 0, which turns it off), `closing_standing_gap` (the gap
+//! from someone standing, at most `closing_gap`, growing to it at 1 px/tick; social 0.5) and
+//! `closing_escape` (`true`, the social preset's: back or drive away instead of standing when
+//! that keeps a larger predicted gap, and no filter primitive may close in);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),

@@ -180,7 +180,10 @@ fn walks_round_a_standing_agent_on_the_straight_line() {
 #[test]
 fn an_unknown_parameter_refuses_to_play_naming_it() {
     let err = RrtMpc::init(config(0, green(), &[("wall_strid", "3")])).err().unwrap_or_default();
-    assert!(err.starts_with("unknown parameter `wall_strid`; rrt-mpc reads: clearance, growth,"), "{err}");
+    assert!(
+        err.starts_with("unknown parameter `wall_strid`; rrt-mpc reads: clearance, closing_escape, closing_gap,"),
+        "{err}"
+    );
 }
 
 /// The list of known parameters is the list the code reads: every `"name"` passed to the
