@@ -94,14 +94,14 @@ pub struct MpcConfig {
     /// does); the merit still checks the wall margin at every tick.
     pub wall_stride: usize,
     /// Gap beyond contact, pixels, inside which the applied action may not close in on a
-    /// neighbour ([`Mpc::closing_guard`]); 0 turns the guard off.
+    /// neighbour (`Mpc::closing_guard`); 0 turns the guard off.
     pub closing_gap: f64,
     /// The closing guard's gap from someone predicted to stand, pixels (at most `closing_gap`); it
-    /// grows linearly to `closing_gap` at a predicted speed of [`CLOSING_WALKING`] px/tick. A standing person's
+    /// grows linearly to `closing_gap` at a predicted speed of `CLOSING_WALKING` px/tick. A standing person's
     /// forecast is nearly exact, and a full gap against them forbids passing close by.
     pub closing_standing_gap: f64,
     /// When the closing guard steps in, move away from the neighbours it watches (the held speed,
-    /// forward or back, that keeps the largest predicted gap over the next [`ESCAPE_TICKS`]) instead of
+    /// forward or back, that keeps the largest predicted gap over the next `ESCAPE_TICKS`) instead of
     /// only slowing or stopping; the safety filter's primitives must then not close in either.
     pub closing_escape: bool,
 }
