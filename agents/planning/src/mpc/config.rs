@@ -1,0 +1,178 @@
+//! The MPC's settings and its two presets: the paper's (`faithful`) and the personal-space one
+//! (`social`).
+
+/// MPC settings; the defaults are the paper's T = 5, Q_c = 5, κ = 1.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcConfig {
+    /// Number of MPC steps T.
+    pub horizon: usize,
+    /// Ticks per MPC step; each step's action is held for this many ticks.
+    pub step: usize,
+    /// Collision weight Q_c of J_cs and J_cd.
+    pub q_c: f64,
+    /// Sigmoid steepness κ, per pixel.
+    pub kappa: f64,
+    /// Weight of the squared distance (px²) to each step's reference point.
+    pub w_track: f64,
+    /// Weight of squared changes between consecutive actions.
+    pub w_smooth: f64,
+    /// Weight of squared actions.
+    pub w_effort: f64,
+    /// Hard (linearised) minimum wall gap beyond the radius, pixels.
+    pub wall_margin: f64,
+    /// SCP iterations (QP solves) per tick.
+    pub iterations: usize,
+    /// Initial trust region per action component.
+    pub trust: f64,
+    /// At most this many other agents enter the cost (the nearest).
+    pub max_agents: usize,
+    /// Separation from predicted neighbours as constraints (`None` in the faithful preset).
+    pub separation: Option<Separation>,
+    /// The personal-space cost (`None` in the faithful preset).
+    pub proxemics: Option<Proxemics>,
+    /// Replace a first action that leads into contact by the safest held primitive.
+    pub safety_filter: bool,
+    /// Start the next tick from this tick's plan shifted by the one tick that passes, not from
+    /// the plan as it was.
+    pub warm_shift: bool,
+    /// Start the next tick's SCP with the trust region this tick's ended with (clamped), not
+    /// with `trust`.
+    pub warm_trust: bool,
+    /// Let clarabel rescale (equilibrate) each QP before solving it.
+    pub qp_equilibrate: bool,
+    /// Ticks between two ticks whose wall half-planes enter the QP (the first tick always
+    /// does); the merit still checks the wall margin at every tick.
+    pub wall_stride: usize,
+    /// Gap beyond contact, pixels, inside which the applied action may not close in on a
+    /// neighbour (`Mpc::closing_guard`); 0 turns the guard off.
+    pub closing_gap: f64,
+    /// The closing guard's gap from someone predicted to stand, pixels (at most `closing_gap`); it
+    /// grows linearly to `closing_gap` at a predicted speed of `CLOSING_WALKING` px/tick. A standing person's
+    /// forecast is nearly exact, and a full gap against them forbids passing close by.
+    pub closing_standing_gap: f64,
+    /// When the closing guard steps in, move away from the neighbours it watches (the held speed,
+    /// forward or back, that keeps the largest predicted gap over the next `ESCAPE_TICKS`) instead of
+    /// only slowing or stopping; the safety filter's primitives must then not close in either.
+    pub closing_escape: bool,
+}
+
+/// Linearised separating half-planes between the plan and each predicted neighbour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Separation {
+    /// Gap kept beyond contact at the first tick from someone walking at `walking_speed` or
+    /// faster, pixels.
+    pub margin: f64,
+    /// Gap added by the end of the horizon for such a walker, pixels: forecasts grow less
+    /// certain with time.
+    pub growth: f64,
+    /// Gap kept from someone predicted to stand still, pixels. The margin and its growth cover
+    /// forecast error, which scales with how fast the other moves: a standing person's forecast
+    /// is nearly exact, and a full margin against one who stands beside a passage leaves no
+    /// way through at all.
+    pub standing_margin: f64,
+    /// Predicted speed (px/tick) from which the full `margin` and `growth` apply; below it they
+    /// shrink linearly towards `standing_margin`.
+    pub walking_speed: f64,
+    /// Cost per pixel of slack, the exact penalty that keeps the QP feasible.
+    pub slack_weight: f64,
+    /// Ticks between two constrained ticks (the first tick is always constrained).
+    pub stride: usize,
+    /// A neighbour enters a tick's constraints when its predicted centre is within the required
+    /// gap plus this many pixels of the plan there.
+    pub range: f64,
+}
+
+/// An asymmetric Gaussian around each predicted neighbour (Kirby's proxemic model), wider ahead
+/// of where it walks than beside or behind it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Proxemics {
+    /// Peak cost per constrained tick.
+    pub weight: f64,
+    /// Standard deviation ahead of the neighbour, pixels.
+    pub front: f64,
+    /// Beside it.
+    pub side: f64,
+    /// Behind it.
+    pub back: f64,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self::faithful()
+    }
+}
+
+impl MpcConfig {
+    /// The paper's formulation: T = 5 steps of 12 ticks, Q_c = 5, κ = 1, sigmoid costs only.
+    pub fn faithful() -> Self {
+        Self {
+            horizon: 5,
+            step: 12,
+            q_c: 5.0,
+            kappa: 1.0,
+            w_track: 0.003,
+            w_smooth: 0.05,
+            w_effort: 0.001,
+            wall_margin: 2.0,
+            iterations: 4,
+            trust: 1.0,
+            max_agents: 11,
+            separation: None,
+            proxemics: None,
+            safety_filter: false,
+            warm_shift: false,
+            warm_trust: false,
+            qp_equilibrate: true,
+            wall_stride: 1,
+            closing_gap: 0.0,
+            closing_standing_gap: 2.0,
+            closing_escape: false,
+        }
+    }
+
+    /// The personal-space preset: 10 steps of 6 ticks (the predictor's 10-step forecast),
+    /// separation constraints, the proxemic cost and the safety filter.
+    pub fn social() -> Self {
+        Self {
+            horizon: 10,
+            step: 6,
+            // Tuned on the validation rooms (docs/RESULTS.md): 3.3 times the paper's pull along
+            // the path, 6 px of gap from a walker growing to 10 px, 2 px from someone standing,
+            // a light proxemic cost.
+            w_track: 0.01,
+            w_smooth: 0.02,
+            separation: Some(Separation {
+                margin: 6.0,
+                growth: 4.0,
+                standing_margin: 2.0,
+                walking_speed: 1.0,
+                slack_weight: 200.0,
+                stride: 3,
+                range: 30.0,
+            }),
+            proxemics: Some(Proxemics { weight: 0.5, front: 40.0, side: 24.0, back: 18.0 }),
+            safety_filter: true,
+            // Chosen for the tick's cost on the validation rooms (docs/RESULTS.md, "A cheaper
+            // tick"): wall half-planes on every third tick and no equilibration make each QP
+            // smaller and cheaper at no measurable cost. The warm starts across ticks stay off:
+            // with three QPs they matched four on the sparser rooms, but on the denser ones they
+            // cost 1.5 s to the goal even with four.
+            warm_shift: false,
+            warm_trust: false,
+            qp_equilibrate: false,
+            wall_stride: 3,
+            // Chosen on validation rooms (docs/RESULTS.md, "The closing guard"): within 2 px of
+            // contact with someone walking (0.5 px with someone standing) the applied action may
+            // not move towards them, and backs away when that keeps a larger gap than standing.
+            closing_gap: 2.0,
+            closing_standing_gap: 0.5,
+            closing_escape: true,
+            ..Self::faithful()
+        }
+    }
+
+    /// Ticks the plan covers: `horizon · step`.
+    pub fn horizon_ticks(&self) -> usize {
+        self.horizon.max(1) * self.step.max(1)
+    }
+}
