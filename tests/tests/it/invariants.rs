@@ -250,3 +250,66 @@ fn each_crates_integration_tests_link_once() {
     }
     assert!(offenders.is_empty(), "more than one test binary: {offenders:#?}");
 }
+
+#[test]
+fn a_crate_that_skips_its_harness_has_no_test_it_would_skip() {
+    // `test = false` and `doctest = false` save a compile and link per crate in CI, but cargo then
+    // ignores a unit test or a doc example added later without a word. So they stand only where
+    // there is nothing to skip.
+    let root = sds_tests::repo_root();
+    let mut offenders = Vec::new();
+    for m in members() {
+        let manifest: toml::Table = fs::read_to_string(root.join(&m).join("Cargo.toml")).unwrap().parse().unwrap();
+        let mut targets: Vec<&toml::Table> = manifest.get("lib").and_then(|l| l.as_table()).into_iter().collect();
+        targets
+            .extend(manifest.get("bin").and_then(|b| b.as_array()).into_iter().flatten().filter_map(|b| b.as_table()));
+        let off = |key: &str| targets.iter().any(|t| t.get(key).and_then(|v| v.as_bool()) == Some(false));
+        let (no_tests, no_doctests) = (off("test"), off("doctest"));
+        if !no_tests && !no_doctests {
+            continue;
+        }
+        let mut files = Vec::new();
+        sources(&root.join(&m).join("src"), &mut files);
+        for (name, text) in &files {
+            if no_tests && (text.contains("#[test]") || text.contains("#[cfg(test)]")) {
+                offenders.push(format!("{name}: a unit test in a crate with `test = false`"));
+            }
+            let doctest = has_doc_example(text);
+            if no_doctests && doctest {
+                offenders.push(format!("{name}: a doc example in a crate with `doctest = false`"));
+            }
+        }
+    }
+    assert!(offenders.is_empty(), "tests cargo would skip: {offenders:#?}");
+}
+
+/// Whether a doc comment holds a code block rustdoc would compile and run: one whose fence names
+/// no language, or Rust, or only rustdoc's attributes.
+fn has_doc_example(text: &str) -> bool {
+    const RUST: [&str; 9] = [
+        "rust",
+        "no_run",
+        "should_panic",
+        "compile_fail",
+        "edition2018",
+        "edition2021",
+        "edition2024",
+        "test_harness",
+        "standalone_crate",
+    ];
+    let mut inside = false;
+    for line in text.lines().map(str::trim_start) {
+        let Some(doc) = line.strip_prefix("///").or_else(|| line.strip_prefix("//!")) else { continue };
+        let Some(lang) = doc.trim_start().strip_prefix("```") else { continue };
+        if inside {
+            inside = false;
+            continue;
+        }
+        inside = true;
+        let lang = lang.trim();
+        if lang.is_empty() || lang.split(',').any(|tag| RUST.contains(&tag.trim())) {
+            return true;
+        }
+    }
+    false
+}
