@@ -71,7 +71,7 @@ fn venv() -> PathBuf {
 fn develop(venv: &Path) {
     let start = Instant::now();
     let mut cmd = Command::new(venv.join("bin/maturin"));
-    cmd.args(["develop", "--quiet", "--manifest-path"]).arg(here().join("Cargo.toml"));
+    cmd.args(["develop", "--manifest-path"]).arg(here().join("Cargo.toml"));
     if cfg!(debug_assertions) {
         // `--profile test` would build the library as a test harness; `dev` at the test
         // profile's opt-level (root Cargo.toml) has the same settings, so cargo reuses the
@@ -80,11 +80,44 @@ fn develop(venv: &Path) {
     } else {
         cmd.arg("--release");
     }
-    ok(cmd
+    let o = ok(cmd
         .env("VIRTUAL_ENV", venv)
         .env("CARGO_TARGET_DIR", target_dir())
         .env("PATH", format!("{}:{}", venv.join("bin").display(), std::env::var("PATH").unwrap_or_default())));
     eprintln!("maturin develop: {:.1} s", start.elapsed().as_secs_f64());
+    // maturin builds this package alone, so cargo resolves features for its graph only; the
+    // manifest's build-sharing dependencies make that graph the workspace's. Should they drift,
+    // this build compiles wasmtime and the rest a second time: minutes of every cold CI.
+    let built = compiled(&String::from_utf8_lossy(&o.stderr));
+    let again: Vec<&String> = built.iter().filter(|c| !shared_build_may_compile(c)).collect();
+    assert!(
+        again.is_empty(),
+        "maturin compiled {again:?} again beside the test build: give tui/python/Cargo.toml's \
+         build-sharing dependencies the features the workspace turns on"
+    );
+}
+
+/// The crates a cargo build's output says it compiled.
+fn compiled(cargo_output: &str) -> Vec<String> {
+    cargo_output
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("Compiling "))
+        .filter_map(|rest| rest.split_whitespace().next())
+        .map(str::to_owned)
+        .collect()
+}
+
+/// What the extension's own build compiles even when it shares the test build: the extension,
+/// and pyo3, which maturin configures for an extension module.
+fn shared_build_may_compile(krate: &str) -> bool {
+    krate == "sds-python" || krate.starts_with("pyo3")
+}
+
+#[test]
+fn compiled_reads_the_crates_from_cargo_output() {
+    let out = "   Compiling pyo3 v0.30.1\n   Compiling wasmtime v48.0.11\n    Finished `release` profile";
+    assert_eq!(compiled(out), ["pyo3", "wasmtime"]);
+    assert!(!shared_build_may_compile("wasmtime") && shared_build_may_compile("pyo3-ffi"));
 }
 
 /// The reference of the determinism check: the learner's observation at each decision, from
