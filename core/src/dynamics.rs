@@ -2,7 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-pub use sds_kernel::DT;
+/// Simulation time step in seconds (the paper's dt).
+pub const DT: f64 = 1.0 / 60.0;
 
 /// Bound on both unicycle action components (eq. 5 and 14).
 pub const ACTION_LIMIT: f64 = 2.0;

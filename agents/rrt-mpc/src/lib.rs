@@ -26,11 +26,7 @@
 //! the disc stands; social 2, faithful 0, which turns it off), `closing_standing_gap` (the gap
 //! from someone standing, at most `closing_gap`, growing to it at 1 px/tick; social 0.5) and
 //! `closing_escape` (`true`, the social preset's: back or drive away instead of standing when
-//! that keeps a larger predicted gap, and no filter primitive may close in); `patience` (s a
-//! robot may go without progress along its path, net of twice the time it has progressed since,
-//! before it keeps less space: its
-//! separation margins, proxemic weight and reference gap shrink linearly to `patience_floor`
-//! of themselves over as long again; 0, the default, never) and `patience_floor` (0 to 1, 0.25);
+//! that keeps a larger predicted gap, and no filter primitive may close in);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -61,9 +57,6 @@ const STANDING_RANGE: f64 = 250.0;
 const BLOCK_LOOKAHEAD: f64 = 150.0;
 /// Gap (px beyond contact) the global plan keeps from a standing neighbour.
 const STANDING_GAP: f64 = 3.0;
-/// Progress along the path (px) that a tick must make beyond the best so far not to count as
-/// waiting: a robot that dithers in front of a door, sideways or back and forth, waits.
-const PROGRESS_STEP: f64 = 0.5;
 
 /// The RRT* + MPC agent's state for one episode.
 pub struct RrtMpc {
@@ -96,19 +89,6 @@ pub struct RrtMpc {
     /// A neighbour whose forecast moves less than this (px/tick, averaged over the horizon) is
     /// standing, and the global plan routes round it as round a wall; 0 never does.
     standing_speed: f64,
-    /// Ticks the robot may wait (net of twice the ticks it has moved since) before it grows bold;
-    /// 0 never does.
-    patience: u64,
-    /// The smallest share of its separation margins, proxemic weight and reference gap a bold
-    /// robot keeps.
-    patience_floor: f64,
-    /// Ticks waited, net: one per tick that brought the robot no nearer its target along the
-    /// path than it has been (by [`PROGRESS_STEP`]), minus two per tick that did.
-    waited: u64,
-    /// The shortest way left along the path so far, px; reset when the path changes.
-    best_remaining: f64,
-    /// The preset's social settings, which boldness scales.
-    polite: (Option<Separation>, Option<Proxemics>, f64),
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -128,15 +108,6 @@ fn number(config: &Config, key: &str, default: f64, min: f64, inclusive: bool) -
         let bound = if inclusive { "at least" } else { "above" };
         Err(format!("parameter `{key}`: {x} must be a finite number {bound} {min}"))
     }
-}
-
-/// A share from 0 to 1.
-fn fraction(config: &Config, key: &str, default: f64) -> Result<f64, String> {
-    let x = number(config, key, default, 0.0, true)?;
-    if x > 1.0 {
-        return Err(format!("parameter `{key}`: {x} must be at most 1"));
-    }
-    Ok(x)
 }
 
 /// A count of at least `min`.
@@ -385,7 +356,6 @@ impl RrtMpc {
         }
         self.path = waypoints;
         self.cursor = 0;
-        self.best_remaining = f64::INFINITY;
     }
 
     fn observe_others(&mut self, obs: &Observation) {
@@ -505,7 +475,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 37] = [
+pub const PARAMETERS: [&str; 35] = [
     "clearance",
     "closing_escape",
     "closing_gap",
@@ -516,8 +486,6 @@ pub const PARAMETERS: [&str; 37] = [
     "kappa",
     "margin",
     "max_agents",
-    "patience",
-    "patience_floor",
     "predictor",
     "preset",
     "proxemic_back",
@@ -595,13 +563,7 @@ impl Agent for RrtMpc {
             spots,
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
-            patience: (number(&config, "patience", 0.0, 0.0, true)? / kernel::DT).round() as u64,
-            patience_floor: fraction(&config, "patience_floor", 0.25)?,
-            waited: 0,
-            best_remaining: f64::INFINITY,
-            polite: (None, None, 0.0),
         };
-        agent.polite = (agent.mpc.cfg.separation.clone(), agent.mpc.cfg.proxemics.clone(), agent.reference_gap);
         agent.goal = Some(config.goal);
         Ok(agent)
     }
@@ -660,7 +622,6 @@ impl Agent for RrtMpc {
             return Action::stop();
         }
 
-        self.grow_bold(me);
         let cfg = &self.mpc.cfg;
         let spacing = 2.0 * step as f64;
         let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
@@ -696,32 +657,6 @@ impl Agent for RrtMpc {
 }
 
 impl RrtMpc {
-    /// Patience: a robot that has waited longer than `patience` keeps less space, linearly down
-    /// to `patience_floor` of it over as long again, and gets it back as it moves on. Among
-    /// people who stand by a door or stream through it, full margins can leave no way through
-    /// at all; the closing guard still keeps a bold robot from moving towards anyone.
-    fn grow_bold(&mut self, me: P2) {
-        if self.patience == 0 || self.polite.0.is_none() {
-            return;
-        }
-        let rest = &self.path[(self.cursor + 1).min(self.path.len() - 1)..];
-        let remaining = me.dist(rest[0]) + path_length(rest);
-        if remaining < self.best_remaining - PROGRESS_STEP {
-            self.best_remaining = remaining;
-            self.waited = self.waited.saturating_sub(2);
-        } else {
-            self.waited += 1;
-        }
-        let over = self.waited.saturating_sub(self.patience) as f64 / self.patience as f64;
-        let share = (1.0 - over).max(self.patience_floor);
-        let (separation, proxemics, reference_gap) = &self.polite;
-        self.mpc.cfg.separation = separation
-            .clone()
-            .map(|s| Separation { margin: s.margin * share, growth: s.growth * share, ..s });
-        self.mpc.cfg.proxemics = proxemics.clone().map(|p| Proxemics { weight: p.weight * share, ..p });
-        self.reference_gap = reference_gap * share;
-    }
-
     /// Length of the current global path.
     pub fn path_length(&self) -> f64 {
         path_length(&self.path)

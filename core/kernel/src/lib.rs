@@ -13,4 +13,4 @@ pub mod world;
 
 pub use goal::{GemColor, GoalKind, GoalRules};
 pub use rng::{SplitMix64, Xoshiro256, derive_seed, hash_str, splitmix64};
-pub use unicycle::{DT, unicycle_step, wrap_degrees, wrap_degrees_rounding};
+pub use unicycle::{unicycle_step, wrap_degrees, wrap_degrees_rounding};

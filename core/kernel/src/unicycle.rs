@@ -1,8 +1,5 @@
 //! The paper's unicycle tick (eq. 6) and the angle wrap every heading goes through.
 
-/// Simulation time step in seconds (the paper's dt): one tick.
-pub const DT: f64 = 1.0 / 60.0;
-
 /// Wraps an angle in degrees into [-180, 180).
 ///
 /// An angle already in range is returned as it is, bit for bit: `(a + 180) mod 360 - 180`
