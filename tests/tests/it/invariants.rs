@@ -79,10 +79,16 @@ fn only_the_binary_parses_arguments_and_each_outside_library_has_one_crate() {
         ("crossterm", &["tui/game", "tui/serve"]),
         ("ratatui", &["tui/game", "tui/serve", "tui/python"]),
     ];
+    // The Python package lists tokio among the build-sharing dependencies that give maturin's
+    // build of it the workspace's features (tui/python/Cargo.toml); its sources never name it.
+    let build_sharing: [(&str, &str); 1] = [("tui/python", "tokio")];
     let members = members();
     assert!(members.len() > 20, "{members:?}");
     for member in &members {
-        let deps = dependencies(member);
+        let deps: Vec<String> = dependencies(member)
+            .into_iter()
+            .filter(|d| !build_sharing.contains(&(member.as_str(), d.as_str())))
+            .collect();
         for (dep, allowed) in owners {
             assert!(
                 !deps.iter().any(|d| d == dep) || allowed.contains(&member.as_str()),
@@ -92,6 +98,9 @@ fn only_the_binary_parses_arguments_and_each_outside_library_has_one_crate() {
     }
     for dir in ["tui/run/src", "tui/game/src", "tui/serve/src", "tui/lab/src", "tui/python/src"] {
         check_absent(dir, &["clap::", "anyhow"]);
+    }
+    for (member, dep) in build_sharing {
+        check_absent(&format!("{member}/src"), &[&format!("{dep}::")]);
     }
 }
 

@@ -65,7 +65,9 @@ fn venv() -> PathBuf {
     venv
 }
 
-/// Builds the extension into `venv` with maturin in the workspace's own target dir, with the
+/// Builds the extension into `venv` with maturin in the workspace's own target dir (inherited
+/// as it is: `sds-bundled`'s build script reruns when `CARGO_TARGET_DIR` changes, even from
+/// unset to the same folder, and with it every crate above it), with the
 /// settings of the profile this test was built in, so that every crate but the extension (and
 /// pyo3, which builds differently for an extension module) is already built.
 fn develop(venv: &Path) {
@@ -82,7 +84,6 @@ fn develop(venv: &Path) {
     }
     let o = ok(cmd
         .env("VIRTUAL_ENV", venv)
-        .env("CARGO_TARGET_DIR", target_dir())
         .env("PATH", format!("{}:{}", venv.join("bin").display(), std::env::var("PATH").unwrap_or_default())));
     eprintln!("maturin develop: {:.1} s", start.elapsed().as_secs_f64());
     // maturin builds this package alone, so cargo resolves features for its graph only; the
