@@ -16,6 +16,8 @@ const TARGET: &str = "wasm32-wasip2";
 const AGENTS: [&str; 8] = ["keyboard", "greedy", "social", "example", "rrt-mpc", "dqn", "orca", "social-force"];
 /// Test guests.
 const HOSTILE: [&str; 2] = ["hostile", "wrong-world"];
+/// The workspace's library crates the guests link, by folder.
+const GUEST_LIBRARIES: [&str; 5] = ["core/kernel", "agents/planning", "agents/nn", "agents/predictor", "agents/walker"];
 
 fn main() {
     let manifest_dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").expect("cargo sets this"));
@@ -40,9 +42,11 @@ fn main() {
     println!("cargo::rerun-if-changed={}", workspace.join("Cargo.lock").display());
     println!("cargo::rerun-if-changed={}", workspace.join("agents/wit").display());
     println!("cargo::rerun-if-changed={}", workspace.join("agents/sdk").display());
-    // Library crates the guests link: a change there changes the guests.
-    for lib in ["planning", "nn", "predictor", "walker"] {
-        println!("cargo::rerun-if-changed={}", workspace.join("agents").join(lib).join("src").display());
+    // Library crates the guests link: a change there changes the guests (the invariant
+    // `every_library_a_guest_links_rebuilds_the_bundled_agents` keeps this list whole).
+    for lib in GUEST_LIBRARIES {
+        println!("cargo::rerun-if-changed={}", workspace.join(lib).join("src").display());
+        println!("cargo::rerun-if-changed={}", workspace.join(lib).join("Cargo.toml").display());
     }
     println!("cargo::rerun-if-env-changed=CARGO_TARGET_DIR");
     for folder in agents.iter().chain(&hostile) {

@@ -114,7 +114,7 @@ impl Orca {
         let near: Vec<Cow<'_, OrcaDisc>> = others
             .iter()
             // Coincident centres would send dodgy_2d to its (unseeded) random direction.
-            .filter(|o| o.pos.dist(pos) <= self.cfg.neighbour_distance && o.pos.dist(pos) > 1e-3)
+            .filter(|o| o.pos.distance(pos) <= self.cfg.neighbour_distance && o.pos.distance(pos) > 1e-3)
             .take(self.cfg.max_neighbours)
             .map(|o| {
                 Cow::Owned(OrcaDisc {

@@ -4,68 +4,9 @@ use parry2d_f64::bounding_volume::Aabb;
 use parry2d_f64::math::Vector;
 use parry2d_f64::query::{Ray, RayCast};
 
-/// A point or vector in world pixels.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct P2 {
-    /// x, pixels.
-    pub x: f64,
-    /// y, pixels (up).
-    pub y: f64,
-}
-
-impl P2 {
-    /// Builds a point.
-    pub const fn new(x: f64, y: f64) -> Self {
-        Self { x, y }
-    }
-
-    /// Euclidean length.
-    pub fn norm(self) -> f64 {
-        // Not `hypot`: glibc's careful hypot dominated RRT* profiles, and pixel values never overflow.
-        (self.x * self.x + self.y * self.y).sqrt()
-    }
-
-    /// Squared length.
-    pub fn norm2(self) -> f64 {
-        self.x * self.x + self.y * self.y
-    }
-
-    /// Distance to `o`.
-    pub fn dist(self, o: P2) -> f64 {
-        (o - self).norm()
-    }
-
-    /// Dot product.
-    pub fn dot(self, o: P2) -> f64 {
-        self.x * o.x + self.y * o.y
-    }
-
-    /// True when both coordinates are finite.
-    pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite()
-    }
-}
-
-impl std::ops::Add for P2 {
-    type Output = P2;
-    fn add(self, o: P2) -> P2 {
-        P2::new(self.x + o.x, self.y + o.y)
-    }
-}
-
-impl std::ops::Sub for P2 {
-    type Output = P2;
-    fn sub(self, o: P2) -> P2 {
-        P2::new(self.x - o.x, self.y - o.y)
-    }
-}
-
-impl std::ops::Mul<f64> for P2 {
-    type Output = P2;
-    fn mul(self, k: f64) -> P2 {
-        P2::new(self.x * k, self.y * k)
-    }
-}
+/// A point or vector in world pixels: the kernel's plane vector, under the name the planners use
+/// beside the interface's own `Vec2`.
+pub use sds_kernel::Vec2 as P2;
 
 /// An axis-aligned rectangle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,7 +35,7 @@ impl Rect {
 
     /// Distance from `p` to the rectangle (0 inside).
     pub fn distance_to(&self, p: P2) -> f64 {
-        self.closest(p).dist(p)
+        self.closest(p).distance(p)
     }
 
     /// True when `p` lies inside or on the border.
@@ -205,13 +146,13 @@ impl Obstacles {
         let mut best = (f64::INFINITY, p);
         for w in &self.walls {
             let q = w.closest(p);
-            let d = q.dist(p);
+            let d = q.distance(p);
             if d < best.0 {
                 best = (d, q);
             }
         }
         for q in [P2::new(0.0, p.y), P2::new(self.width, p.y), P2::new(p.x, 0.0), P2::new(p.x, self.height)] {
-            let d = q.dist(p);
+            let d = q.distance(p);
             if d < best.0 {
                 best = (d, q);
             }
@@ -224,13 +165,13 @@ impl Obstacles {
         out.clear();
         for w in &self.walls {
             let q = w.closest(p);
-            let d = q.dist(p);
+            let d = q.distance(p);
             if d < reach {
                 out.push((d, q));
             }
         }
         for q in [P2::new(0.0, p.y), P2::new(self.width, p.y), P2::new(p.x, 0.0), P2::new(p.x, self.height)] {
-            let d = q.dist(p);
+            let d = q.distance(p);
             if d < reach {
                 out.push((d, q));
             }
@@ -240,7 +181,7 @@ impl Obstacles {
 
 /// Length of a polyline.
 pub fn path_length(path: &[P2]) -> f64 {
-    path.windows(2).map(|w| w[0].dist(w[1])).sum()
+    path.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
 
 #[cfg(test)]

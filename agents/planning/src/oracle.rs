@@ -97,7 +97,7 @@ impl Oracle {
             return t;
         }
         // Replayed poses are copied from the recording, so the match is exact.
-        let t = self.tracks.iter().position(|tr| tr.at(tick).is_some_and(|p| p.dist(at) < 1e-9));
+        let t = self.tracks.iter().position(|tr| tr.at(tick).is_some_and(|p| p.distance(at) < 1e-9));
         self.matched.push((id, t));
         t
     }

@@ -192,7 +192,7 @@ mod tests {
         assert_eq!(p.len(), 1);
         let (v, w) = p[0].actions[9];
         assert!((v - expected_action.0).abs() < 1e-9 && (w - expected_action.1).abs() < 1e-9, "{:?}", p[0]);
-        assert!(p[0].positions[9].dist(expected_end) < 1e-9, "{:?}", p[0].positions[9]);
+        assert!(p[0].positions[9].distance(expected_end) < 1e-9, "{:?}", p[0].positions[9]);
     }
 
     #[test]

@@ -89,7 +89,7 @@ impl Grid {
                         continue;
                     }
                     for &id in &self.buckets[r as usize * self.cols + c as usize] {
-                        let d = (pos[id as usize] - p).norm2();
+                        let d = (pos[id as usize] - p).length_sq();
                         if d < best.0 || (d == best.0 && id < best.1) {
                             best = (d, id);
                         }
@@ -107,7 +107,9 @@ impl Grid {
         let r2 = radius * radius;
         for r in r0..=r1 {
             for c in c0..=c1 {
-                out.extend(self.buckets[r * self.cols + c].iter().filter(|&&id| (pos[id as usize] - p).norm2() <= r2));
+                out.extend(
+                    self.buckets[r * self.cols + c].iter().filter(|&&id| (pos[id as usize] - p).length_sq() <= r2),
+                );
             }
         }
         // Bucket order depends on geometry only, but sort so ties never depend on it.
@@ -224,7 +226,7 @@ impl RrtStar {
     /// whole free space would grow the neighbour sets without bound; using the sampled set's
     /// measure keeps the expected neighbour count at the RRT* rate.
     fn sampled_area(&self) -> f64 {
-        let c_min = self.start.dist(self.goal);
+        let c_min = self.start.distance(self.goal);
         if !self.cfg.informed || !self.best_length.is_finite() || self.best_length <= c_min {
             return self.free_area;
         }
@@ -238,7 +240,7 @@ impl RrtStar {
             return self.goal;
         }
         let b = self.map.free_bounds();
-        let c_min = self.start.dist(self.goal);
+        let c_min = self.start.distance(self.goal);
         if self.cfg.informed && self.best_length.is_finite() && self.best_length > c_min + 1e-9 {
             let a = self.best_length * 0.5;
             let bb = (self.best_length * self.best_length - c_min * c_min).sqrt() * 0.5;
@@ -264,7 +266,7 @@ impl RrtStar {
         let target = self.sample();
         let nearest = self.grid.nearest(target, &self.pos);
         let from = self.pos[nearest as usize];
-        let d = from.dist(target);
+        let d = from.distance(target);
         if d < 1e-9 {
             return;
         }
@@ -281,7 +283,7 @@ impl RrtStar {
         }
         // Choose the parent lazily: cheapest first, collision-check until one is free.
         let mut order: Vec<(f64, u32)> =
-            near.iter().map(|&j| (self.cost[j as usize] + self.pos[j as usize].dist(new), j)).collect();
+            near.iter().map(|&j| (self.cost[j as usize] + self.pos[j as usize].distance(new), j)).collect();
         order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let Some(&(new_cost, parent)) = order.iter().find(|(_, j)| self.map.segment_free(self.pos[*j as usize], new))
         else {
@@ -304,18 +306,20 @@ impl RrtStar {
             if j == parent || j == 0 {
                 continue;
             }
-            let c = new_cost + new.dist(self.pos[j as usize]);
+            let c = new_cost + new.distance(self.pos[j as usize]);
             if c < self.cost[j as usize] - 1e-9 && self.map.segment_free(new, self.pos[j as usize]) {
                 self.reparent(j, id, c);
             }
         }
         self.scratch = near;
-        if self.goal_node.is_none() && new.dist(self.goal) <= self.cfg.max_step && self.map.segment_free(new, self.goal)
+        if self.goal_node.is_none()
+            && new.distance(self.goal) <= self.cfg.max_step
+            && self.map.segment_free(new, self.goal)
         {
             let g = self.pos.len() as u32;
             self.pos.push(self.goal);
             self.parent.push(id);
-            self.cost.push(new_cost + new.dist(self.goal));
+            self.cost.push(new_cost + new.distance(self.goal));
             self.children.push(Vec::new());
             self.children[id as usize].push(g);
             self.grid.insert(self.goal, g);
@@ -404,7 +408,7 @@ fn greedy(map: &Obstacles, path: &[P2]) -> Vec<P2> {
 fn densify(path: &[P2], spacing: f64) -> Vec<P2> {
     let mut out = Vec::new();
     for w in path.windows(2) {
-        let n = (w[0].dist(w[1]) / spacing).ceil().max(1.0) as usize;
+        let n = (w[0].distance(w[1]) / spacing).ceil().max(1.0) as usize;
         out.extend((0..n).map(|k| w[0] + (w[1] - w[0]) * (k as f64 / n as f64)));
     }
     out.extend(path.last());
@@ -417,7 +421,7 @@ pub fn plan(map: &Obstacles, start: P2, goal: P2, cfg: &RrtConfig) -> Option<Rrt
     if map.segment_free(start, goal) {
         let waypoints = vec![start, goal];
         return Some(RrtPath {
-            length: start.dist(goal),
+            length: start.distance(goal),
             tree_path: waypoints.clone(),
             waypoints,
             found_at: 0,

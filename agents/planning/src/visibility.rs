@@ -44,7 +44,7 @@ pub fn shortest_path(map: &Obstacles, start: P2, goal: P2) -> Option<Vec<P2>> {
             if done[v] || !shrunk.segment_free(nodes[u], nodes[v]) {
                 continue;
             }
-            let d = dist[u] + nodes[u].dist(nodes[v]);
+            let d = dist[u] + nodes[u].distance(nodes[v]);
             if d < dist[v] {
                 dist[v] = d;
                 prev[v] = u;

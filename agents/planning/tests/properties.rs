@@ -18,7 +18,7 @@ fn rooms(clearance: f64) -> Obstacles {
 
 /// Independent of `segment_free`: samples the segment every 0.5 px against the raw walls.
 fn check_clear(map: &Obstacles, a: P2, b: P2) -> Result<(), TestCaseError> {
-    let n = (a.dist(b) / 0.5).ceil().max(1.0) as usize;
+    let n = (a.distance(b) / 0.5).ceil().max(1.0) as usize;
     for k in 0..=n {
         let p = a + (b - a) * (k as f64 / n as f64);
         let gap = map.nearest_wall(p).0;
@@ -205,7 +205,7 @@ proptest! {
             s = unicycle_tick(s, out.action.0, out.action.1);
             for o in &mut others {
                 o.0 = unicycle_tick(o.0, o.1, 0.0);
-                let d = P2::new(s.x, s.y).dist(P2::new(o.0.x, o.0.y));
+                let d = P2::new(s.x, s.y).distance(P2::new(o.0.x, o.0.y));
                 prop_assert!(d >= 20.0, "tick {tick}: a contact at {d:.2} px, robot {s:?}, walker {:?} (status {:?})", o, out.status);
             }
         }
@@ -219,7 +219,7 @@ fn reference_points_walk_along_the_path_and_stop_at_its_end() {
     let refs = reference_along(&path, P2::new(5.0, 3.0), &mut cursor, 20.0, 4);
     let expected = [P2::new(25.0, 0.0), P2::new(30.0, 15.0), P2::new(30.0, 35.0), P2::new(30.0, 40.0)];
     for (r, e) in refs.iter().zip(expected) {
-        assert!(r.dist(e) < 1e-9, "{refs:?}");
+        assert!(r.distance(e) < 1e-9, "{refs:?}");
     }
 }
 

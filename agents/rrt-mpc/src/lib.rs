@@ -221,8 +221,8 @@ impl RrtMpc {
                     return self.target;
                 }
                 let score = |s: P2| {
-                    let clear = others.iter().map(|(o, _)| o.dist(s)).fold(far, f64::min);
-                    clear - 0.1 * s.dist(me)
+                    let clear = others.iter().map(|(o, _)| o.distance(s)).fold(far, f64::min);
+                    clear - 0.1 * s.distance(me)
                 };
                 if others.is_empty() {
                     return Some(self.target.unwrap_or(me));
@@ -238,7 +238,7 @@ impl RrtMpc {
                     .max(self.radius + r + 12.0)
                     .min(self.rules.socialize_distance - 5.0);
                 let away = me - o;
-                let dir = if away.norm() > 1e-6 { away * (1.0 / away.norm()) } else { P2::new(1.0, 0.0) };
+                let dir = if away.length() > 1e-6 { away * (1.0 / away.length()) } else { P2::new(1.0, 0.0) };
                 let spot = o + dir * gap;
                 self.map.nearest_free(spot)
             }
@@ -249,19 +249,19 @@ impl RrtMpc {
     /// Starts, continues or adopts global plans; bounded work per tick. `standing` are the
     /// neighbours predicted to stand still (centre, radius).
     fn update_plan(&mut self, tick: u64, me: P2, target: P2, standing: &[(P2, f64)]) {
-        let end_moved = self.path.last().is_none_or(|e| e.dist(target) > 10.0);
-        let pending_stale = self.pending.as_ref().is_some_and(|t| t.goal().dist(target) > 10.0);
+        let end_moved = self.path.last().is_none_or(|e| e.distance(target) > 10.0);
+        let pending_stale = self.pending.as_ref().is_some_and(|t| t.goal().distance(target) > 10.0);
         if pending_stale {
             self.pending = None;
         }
         let next = self.path.get(self.cursor + 1).copied();
         let blind = next.is_some_and(|n| !self.map.segment_free(me, n) && !self.map.segment_free(me, target));
-        let stuck = tick >= self.progress_mark.0 + STUCK_WINDOW && me.dist(self.progress_mark.1) < 4.0;
+        let stuck = tick >= self.progress_mark.0 + STUCK_WINDOW && me.distance(self.progress_mark.1) < 4.0;
         if stuck || tick >= self.progress_mark.0 + STUCK_WINDOW {
             self.progress_mark = (tick, me);
         }
         let cooled = tick >= self.last_replan + REPLAN_COOLDOWN;
-        let far = me.dist(target) > self.rules.reach_distance;
+        let far = me.distance(target) > self.rules.reach_distance;
         // Someone standing on the next stretch of the path: the MPC alone would queue behind
         // them for as long as they stand (its horizon is one second), so the path goes round.
         let slow = self.last_action.0.abs() < 0.5;
@@ -296,7 +296,7 @@ impl RrtMpc {
         let mut from = me;
         let mut left = BLOCK_LOOKAHEAD;
         for &to in self.path.iter().skip(self.cursor + 1) {
-            let len = from.dist(to);
+            let len = from.distance(to);
             let end = if len > left { from + (to - from) * (left / len) } else { to };
             if standing.iter().any(|&(a, r)| segment_distance(a, from, end) < self.radius + r + STANDING_GAP) {
                 return true;
@@ -343,7 +343,7 @@ impl RrtMpc {
         if self.pending.is_none() && round_people {
             return self.start_plan(tick, me, target, &[]);
         }
-        if self.path.last().is_none_or(|e| e.dist(target) > 10.0) {
+        if self.path.last().is_none_or(|e| e.distance(target) > 10.0) {
             // The old path leads elsewhere: stand until the tree is grown.
             self.path.clear();
             self.cursor = 0;
@@ -351,7 +351,7 @@ impl RrtMpc {
     }
 
     fn adopt(&mut self, me: P2, mut waypoints: Vec<P2>) {
-        if waypoints.first().is_some_and(|s| s.dist(me) > 1e-6) {
+        if waypoints.first().is_some_and(|s| s.distance(me) > 1e-6) {
             waypoints.insert(0, me);
         }
         self.path = waypoints;
@@ -429,7 +429,7 @@ fn shift_reference(
     for (i, r) in reference.iter_mut().enumerate() {
         let along = *r - prev;
         prev = *r;
-        let len = along.norm();
+        let len = along.length();
         if len < 1e-9 {
             continue;
         }
@@ -438,7 +438,7 @@ fn shift_reference(
             let Some(&a) = o.positions.get(((i + 1) * step).saturating_sub(1)) else { continue };
             let need = radius + o.radius;
             let off = *r - a;
-            if off.norm() >= need {
+            if off.length() >= need {
                 continue;
             }
             let side = off.dot(left);
@@ -457,15 +457,15 @@ fn mean_speed(positions: &[P2]) -> f64 {
     if positions.len() < 2 {
         return 0.0;
     }
-    positions.windows(2).map(|w| w[0].dist(w[1])).sum::<f64>() / (positions.len() - 1) as f64
+    positions.windows(2).map(|w| w[0].distance(w[1])).sum::<f64>() / (positions.len() - 1) as f64
 }
 
 /// Distance from `p` to the segment `a`-`b`.
 fn segment_distance(p: P2, a: P2, b: P2) -> f64 {
     let ab = b - a;
-    let len2 = ab.norm2();
+    let len2 = ab.length_sq();
     let t = if len2 > 1e-12 { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    p.dist(a + ab * t)
+    p.distance(a + ab * t)
 }
 
 /// The goal a learned predictor conditions on; a point goal has no social meaning.
@@ -593,14 +593,14 @@ impl Agent for RrtMpc {
             self.last_action = (0.0, 0.0);
             return Action::stop();
         };
-        if self.target.is_none_or(|t| t.dist(target) > 1e-9) {
+        if self.target.is_none_or(|t| t.distance(target) > 1e-9) {
             self.target = Some(target);
         }
         let (steps, step) = (self.mpc.cfg.horizon, self.mpc.cfg.step);
         let mut predictions = self.predictor.predict(&self.history, steps * step);
         predictions.sort_by(|a, b| {
-            let da = a.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
-            let db = b.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
+            let da = a.positions.first().map_or(f64::INFINITY, |p| p.distance(me));
+            let db = b.positions.first().map_or(f64::INFINITY, |p| p.distance(me));
             da.total_cmp(&db).then(a.id.cmp(&b.id))
         });
         predictions.truncate(self.mpc.cfg.max_agents);
@@ -608,7 +608,7 @@ impl Agent for RrtMpc {
         let standing: Vec<(P2, f64)> = if self.mpc.cfg.separation.is_some() {
             predictions
                 .iter()
-                .filter(|o| o.positions.first().is_some_and(|a| a.dist(me) < STANDING_RANGE))
+                .filter(|o| o.positions.first().is_some_and(|a| a.distance(me) < STANDING_RANGE))
                 .filter(|o| mean_speed(&o.positions[..o.positions.len().min(steps * step)]) < self.standing_speed)
                 .map(|o| (o.positions[0], o.radius))
                 .collect()

@@ -124,8 +124,8 @@ impl SocialForce {
         let r = self.walker.radius;
         let mut f = (desired - vel) * (1.0 / c.tau);
         let e = {
-            let d = if desired.norm() > 1e-9 { desired } else { vel };
-            let n = d.norm();
+            let d = if desired.length() > 1e-9 { desired } else { vel };
+            let n = d.length();
             if n > 1e-9 { d * (1.0 / n) } else { P2::default() }
         };
         for o in others {
@@ -133,7 +133,7 @@ impl SocialForce {
             // contact; the margin (a 0.04 m bigger body) keeps that a gap.
             let rij = r + o.radius + c.margin;
             let diff = pos - o.pos;
-            let d = diff.norm();
+            let d = diff.length();
             if d < 1e-9 || d - rij > CUTOFF_B * c.b {
                 continue;
             }
@@ -183,7 +183,7 @@ impl SocialForce {
         for _ in 0..SUBSTEPS {
             let a = self.acceleration(p, v, desired, &moved);
             v = v + a * h;
-            let n = v.norm();
+            let n = v.length();
             if n > cap {
                 v = v * (cap / n);
             }

@@ -94,14 +94,15 @@ impl Goals {
         }
         match self.kind {
             GoalKind::Socialize => {
-                let Some(n) =
-                    others.iter().min_by(|a, b| a.pos.dist(pos).total_cmp(&b.pos.dist(pos)).then(a.id.cmp(&b.id)))
+                let Some(n) = others
+                    .iter()
+                    .min_by(|a, b| a.pos.distance(pos).total_cmp(&b.pos.distance(pos)).then(a.id.cmp(&b.id)))
                 else {
                     return Intent::Hold;
                 };
                 // Conversation distance, kept well clear of contact: three quarters of the rule's.
                 let chat = 0.75 * self.rules.socialize_distance;
-                if n.pos.dist(pos) <= chat { Intent::Hold } else { Intent::Go { target: n.pos, stop_within: chat } }
+                if n.pos.distance(pos) <= chat { Intent::Hold } else { Intent::Go { target: n.pos, stop_within: chat } }
             }
             _ => {
                 let due = self.picked_at.is_none_or(|t| tick >= t + ISOLATE_REPICK);
@@ -120,8 +121,8 @@ impl Goals {
     /// The candidate spot farthest from everyone else, preferring the current spot unless another
     /// is clearly quieter and nearer spots on ties, so the choice is stable and deterministic.
     fn quietest(&self, pos: P2, others: &[Neighbour], router: &Router) -> Option<P2> {
-        let clearance = |p: P2| others.iter().map(|o| o.pos.dist(p)).fold(f64::INFINITY, f64::min);
-        let score = |p: P2| clearance(p).min(1.5 * self.rules.isolate_distance) - 0.1 * p.dist(pos);
+        let clearance = |p: P2| others.iter().map(|o| o.pos.distance(p)).fold(f64::INFINITY, f64::min);
+        let score = |p: P2| clearance(p).min(1.5 * self.rules.isolate_distance) - 0.1 * p.distance(pos);
         let best = self.spots.iter().copied().max_by(|a, b| score(*a).total_cmp(&score(*b)))?;
         match self.spot {
             Some(s) if score(s) + 20.0 >= score(best) => Some(s),
@@ -136,7 +137,7 @@ fn check_target(config: &Config, router: &Router, goal: &str, t: P2) -> Result<(
         return Err(SetupError::TargetOutside { x: t.x, y: t.y, width: map.width, height: map.height });
     }
     let reach = config.rules.reach_distance;
-    let end = router.endpoint(t).filter(|e| e.dist(t) < reach);
+    let end = router.endpoint(t).filter(|e| e.distance(t) < reach);
     let Some(end) = end else {
         return Err(SetupError::TargetBlocked { goal: goal.to_owned(), x: t.x, y: t.y, reach, radius: config.radius });
     };

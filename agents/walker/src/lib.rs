@@ -70,7 +70,7 @@ impl Walker {
                     return P2::default();
                 };
                 let to = aim - pos;
-                let len = to.norm();
+                let len = to.length();
                 if len < 1e-9 {
                     return P2::default();
                 }

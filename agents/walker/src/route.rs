@@ -52,7 +52,7 @@ impl Router {
         let path = self.path(pos, target)?;
         let remaining = path_length(&path);
         // A corner already reached (within a pixel) hands over to the next one.
-        let aim = path.iter().skip(1).find(|p| p.dist(pos) > 1.0).copied().unwrap_or(path[path.len() - 1]);
+        let aim = path.iter().skip(1).find(|p| p.distance(pos) > 1.0).copied().unwrap_or(path[path.len() - 1]);
         Some((aim, remaining))
     }
 }

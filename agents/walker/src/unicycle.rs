@@ -37,7 +37,7 @@ impl Tracker {
         if !(want.is_finite() && pos.is_finite() && theta.is_finite()) {
             return (0.0, 0.0);
         }
-        let speed = want.norm().min(ACTION_LIMIT);
+        let speed = want.length().min(ACTION_LIMIT);
         if speed < self.dead_band {
             return (0.0, 0.0);
         }

@@ -211,6 +211,8 @@ fn the_kernel_is_small_pure_and_its_contents_exist_once() {
         "reach_distance: 15.0",
         "\"blue-gem\" =>",
         "=> \"blue-gem\"",
+        "struct P2 {",
+        "fn clamp_length(",
     ];
     let root = sds_tests::repo_root();
     let mut files = Vec::new();
@@ -231,6 +233,14 @@ fn the_kernel_is_small_pure_and_its_contents_exist_once() {
         .flat_map(|(name, text)| defining.iter().filter(|f| text.contains(**f)).map(move |f| format!("{name}: {f}")))
         .collect();
     assert!(hits.is_empty(), "defined again outside sds-kernel: {hits:#?}");
+    // One plane vector for the guests; the simulator keeps its own, which measures with `hypot`
+    // (the figures were measured with it; docs/DESIGN.md, "The shared kernel").
+    let vectors: Vec<&String> = files
+        .iter()
+        .filter(|(name, text)| text.contains("struct Vec2 {") && !name.ends_with("core/src/dynamics.rs"))
+        .map(|(name, _)| name)
+        .collect();
+    assert!(vectors.is_empty(), "a plane vector type outside sds-kernel and sds-core: {vectors:#?}");
 }
 
 #[test]
@@ -321,4 +331,53 @@ fn has_doc_example(text: &str) -> bool {
         }
     }
     false
+}
+
+#[test]
+fn every_library_a_guest_links_rebuilds_the_bundled_agents() {
+    // `agents/bundled/build.rs` rebuilds the guests only when a watched folder changes: a library
+    // they link but it does not watch leaves the game playing stale agents (the kernel's was).
+    let root = sds_tests::repo_root();
+    let build = fs::read_to_string(root.join("agents/bundled/build.rs")).unwrap();
+    let line = build.lines().find(|l| l.starts_with("const GUEST_LIBRARIES")).expect("GUEST_LIBRARIES in build.rs");
+    let watched: Vec<&str> = line.split('"').skip(1).step_by(2).collect();
+    let guests: Vec<String> = ["AGENTS", "HOSTILE"]
+        .iter()
+        .flat_map(|list| {
+            let line = build.lines().find(|l| l.starts_with(&format!("const {list}"))).unwrap();
+            line.split('"').skip(1).step_by(2).map(|a| format!("agents/{a}")).collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(guests.len() >= 10, "{guests:?}");
+    let folder_of: std::collections::BTreeMap<String, String> = members()
+        .into_iter()
+        .map(|m| {
+            let manifest: toml::Table = fs::read_to_string(root.join(&m).join("Cargo.toml")).unwrap().parse().unwrap();
+            (manifest["package"]["name"].as_str().unwrap().to_owned(), m)
+        })
+        .collect();
+    let mut seen = std::collections::BTreeSet::new();
+    let mut todo = guests.clone();
+    // Optional dependencies (the learners' `train` feature) never enter the guest build.
+    let linked = |dir: &str| -> Vec<String> {
+        let manifest: toml::Table = fs::read_to_string(root.join(dir).join("Cargo.toml")).unwrap().parse().unwrap();
+        let deps = manifest.get("dependencies").and_then(|d| d.as_table()).cloned().unwrap_or_default();
+        deps.into_iter()
+            .filter(|(_, spec)| spec.get("optional").and_then(|o| o.as_bool()) != Some(true))
+            .map(|(name, _)| name)
+            .collect()
+    };
+    while let Some(dir) = todo.pop() {
+        for dep in linked(&dir) {
+            if let Some(folder) = folder_of.get(&dep)
+                && seen.insert(folder.clone())
+            {
+                todo.push(folder.clone());
+            }
+        }
+    }
+    let missing: Vec<&String> =
+        seen.iter().filter(|f| *f != "agents/sdk" && !guests.contains(f) && !watched.contains(&f.as_str())).collect();
+    assert!(missing.is_empty(), "guests link these, build.rs does not watch them: {missing:?}");
+    assert!(seen.contains("core/kernel"), "{seen:?}");
 }

@@ -1,7 +1,9 @@
 //! A sample of docs/RESULTS.md's figures, rerun and compared byte for byte with the outputs the
 //! build before the crate split wrote (`tests/data/figures/`, made by `docs/tools/figures.sh`).
-//! Only the `bench` summary's fuel columns were rewritten since, when the bundled agents began
-//! checking their parameters (docs/RESULTS.md says how the rest was checked unchanged).
+//! Only the `bench` summary's fuel columns were rewritten since: when the bundled agents began
+//! checking their parameters, and when the guests' plane vector moved into sds-kernel (the
+//! social player's lengths now take wasm's `f64.sqrt` instead of a libm call; docs/RESULTS.md
+//! and docs/DESIGN.md say how the rest was checked unchanged).
 
 use std::path::Path;
 use std::process::Command;

@@ -140,8 +140,8 @@ fn check_agreement(scenario_text: &str, bytes: Vec<u8>) {
         }
         let me = P2::new(robot.pose.x, robot.pose.y);
         expected.sort_by(|a, b| {
-            let da = a.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
-            let db = b.positions.first().map_or(f64::INFINITY, |p| p.dist(me));
+            let da = a.positions.first().map_or(f64::INFINITY, |p| p.distance(me));
+            let db = b.positions.first().map_or(f64::INFINITY, |p| p.distance(me));
             da.total_cmp(&db).then(a.id.cmp(&b.id))
         });
         expected.truncate(11);

@@ -249,7 +249,7 @@ impl Mpc {
         if n < 2 {
             return 0.0;
         }
-        let travelled: f64 = o.positions[..n].windows(2).map(|w| w[0].dist(w[1])).sum();
+        let travelled: f64 = o.positions[..n].windows(2).map(|w| w[0].distance(w[1])).sum();
         travelled / (n - 1) as f64
     }
 
@@ -270,13 +270,14 @@ impl Mpc {
         let a = Self::predicted(o, j)?;
         let d = q - a;
         let reach = 3.0 * px.front.max(px.side).max(px.back);
-        if d.norm2() > reach * reach {
+        if d.length_sq() > reach * reach {
             return None;
         }
         // The direction of travel from the forecast itself; a standing neighbour is isotropic.
         let prev = if j == 0 { o.positions.get(1).map(|&b| a - (b - a)) } else { o.positions.get(j - 1).copied() };
         let vel = prev.map_or(P2::new(0.0, 0.0), |b| a - b);
-        let (u, moving) = if vel.norm() > 0.05 { (vel * (1.0 / vel.norm()), true) } else { (P2::new(1.0, 0.0), false) };
+        let (u, moving) =
+            if vel.length() > 0.05 { (vel * (1.0 / vel.length()), true) } else { (P2::new(1.0, 0.0), false) };
         let perp = P2::new(-u.y, u.x);
         let (dp, ds) = (d.dot(u), d.dot(perp));
         let sp = if !moving {
@@ -308,7 +309,7 @@ impl Mpc {
         let mut near = Vec::new();
         for (j, &q) in ro.pos.iter().enumerate() {
             if (j + 1) % k == 0 {
-                cost += c.w_track * (q - Self::reference(p, j / k)).norm2();
+                cost += c.w_track * (q - Self::reference(p, j / k)).length_sq();
             }
             p.map.walls_near(q, 2.0 * p.radius + 30.0 / c.kappa.max(1e-3), &mut near);
             for &(d, _) in &near {
@@ -320,11 +321,11 @@ impl Mpc {
                 if let Some(a) = Self::predicted(o, j) {
                     let d0 = p.radius + o.radius;
                     // Beyond d0 + 36/κ the sigmoid is below 1e-15·Q_c: skip the root and the exp.
-                    if (q - a).norm2() < (d0 + SIGMOID_REACH / c.kappa.max(1e-3)).powi(2) {
-                        cost += per_tick * sigmoid(c.q_c, c.kappa, q.dist(a), d0).0;
+                    if (q - a).length_sq() < (d0 + SIGMOID_REACH / c.kappa.max(1e-3)).powi(2) {
+                        cost += per_tick * sigmoid(c.q_c, c.kappa, q.distance(a), d0).0;
                     }
                     if social && c.separation.is_some() {
-                        shortfall[oi] = shortfall[oi].max(d0 + self.gap(j, speeds[oi]) - q.dist(a));
+                        shortfall[oi] = shortfall[oi].max(d0 + self.gap(j, speeds[oi]) - q.distance(a));
                     }
                 }
                 if social && let Some((pc, _)) = self.proxemic(o, j, q) {
@@ -404,10 +405,10 @@ impl Mpc {
                 add_row(&mut hess, &mut grad, &ro.along(j, P2::new(0.0, 1.0)), c.w_track, 2.0 * c.w_track * e.y);
             }
             let sig_term = |a: P2, d0: f64, hess: &mut DMatrix<f64>, grad: &mut DVector<f64>| {
-                if (q - a).norm2() > (d0 + 12.0 / c.kappa.max(1e-3)).powi(2) {
+                if (q - a).length_sq() > (d0 + 12.0 / c.kappa.max(1e-3)).powi(2) {
                     return None;
                 }
-                let d = q.dist(a);
+                let d = q.distance(a);
                 if d < 1e-9 {
                     return None;
                 }
@@ -420,7 +421,7 @@ impl Mpc {
             let wall_rows = j.is_multiple_of(c.wall_stride.max(1)) || j + 1 == ro.pos.len();
             for &(_, w) in &near {
                 let d = sig_term(w, 2.0 * p.radius, &mut hess, &mut grad);
-                let d = d.unwrap_or(q.dist(w));
+                let d = d.unwrap_or(q.distance(w));
                 if wall_rows && d < p.radius + c.wall_margin + 12.0 && d > 1e-9 {
                     let row = -ro.along(j, (q - w) * (1.0 / d));
                     // nᵀ(q + Jδ − w) ≥ min(r + m, d): never closer than the margin, nor than now.
@@ -436,7 +437,7 @@ impl Mpc {
                 }
                 if let Some(sep) = &c.separation {
                     let need = p.radius + o.radius + self.gap(j, speeds[oi]);
-                    let d = q.dist(a);
+                    let d = q.distance(a);
                     if d < need + sep.range {
                         // Linearised about the plan: nᵀ(q + Jδ − a) ≥ need − s, n from them to us.
                         // Coincident centres have no normal: push along our heading's normal.
@@ -659,7 +660,7 @@ impl MaxDistOr for P2 {
 }
 
 fn s_dist(s: State, t: P2) -> f64 {
-    P2::new(s.x, s.y).dist(t)
+    P2::new(s.x, s.y).distance(t)
 }
 
 /// The upper triangle of a dense symmetric matrix, as clarabel's P.

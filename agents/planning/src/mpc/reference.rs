@@ -17,8 +17,8 @@ pub fn reference_along(path: &[P2], from: P2, cursor: &mut usize, spacing: f64, 
         .map(|s| {
             let (a, b) = (path[s], path[s + 1]);
             let ab = b - a;
-            let t = if ab.norm2() > 0.0 { ((from - a).dot(ab) / ab.norm2()).clamp(0.0, 1.0) } else { 0.0 };
-            ((a + ab * t).dist(from), s, t)
+            let t = if ab.length_sq() > 0.0 { ((from - a).dot(ab) / ab.length_sq()).clamp(0.0, 1.0) } else { 0.0 };
+            ((a + ab * t).distance(from), s, t)
         })
         .collect();
     let nearest = projections.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
@@ -34,7 +34,7 @@ pub fn reference_along(path: &[P2], from: P2, cursor: &mut usize, spacing: f64, 
         let mut left = spacing;
         loop {
             let (a, b) = (path[seg], path[seg + 1]);
-            let len = a.dist(b);
+            let len = a.distance(b);
             let rest = len * (1.0 - t);
             if left <= rest || seg + 2 >= path.len() {
                 t = if len > 0.0 { (t + left / len).min(1.0) } else { 1.0 };

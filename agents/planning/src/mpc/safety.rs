@@ -51,7 +51,7 @@ impl Mpc {
             wall_now = wall;
             for o in p.others.iter().take(self.cfg.max_agents) {
                 if let Some(a) = Self::predicted(o, j) {
-                    gap = gap.min(q.dist(a) - p.radius - o.radius);
+                    gap = gap.min(q.distance(a) - p.radius - o.radius);
                 }
             }
         }
@@ -113,21 +113,21 @@ impl Mpc {
         let s = unicycle_tick(p.state, v, w);
         let me1 = P2::new(s.x, s.y);
         let m = me1 - me0;
-        if m.norm() < CLOSING_STANDING {
+        if m.length() < CLOSING_STANDING {
             return true;
         }
         for o in p.others.iter().take(self.cfg.max_agents) {
             let Some(&next) = o.positions.first() else { continue };
             // Where they are now: the forecast's first step taken back.
             let now = o.positions.get(1).map_or(next, |&after| next - (after - next));
-            let speed = (next - now).norm();
+            let speed = (next - now).length();
             let gap = self.cfg.closing_standing_gap.min(self.cfg.closing_gap);
             let gap = gap + (self.cfg.closing_gap - gap) * (speed / CLOSING_WALKING).min(1.0);
             let reach = p.radius + o.radius + gap;
             for a in [next, now] {
                 let line = a - me1;
-                let d = line.norm();
-                if d < reach && (d < 1e-9 || m.dot(line) / d > -CLOSING_AWAY * m.norm()) {
+                let d = line.length();
+                if d < reach && (d < 1e-9 || m.dot(line) / d > -CLOSING_AWAY * m.length()) {
                     return false;
                 }
             }
@@ -174,7 +174,7 @@ impl Mpc {
             let q = P2::new(s.x, s.y);
             for o in p.others.iter().take(self.cfg.max_agents) {
                 if let Some(a) = Self::predicted(o, j) {
-                    gap = gap.min(q.dist(a) - p.radius - o.radius);
+                    gap = gap.min(q.distance(a) - p.radius - o.radius);
                 }
             }
         }
@@ -187,7 +187,7 @@ impl Mpc {
         let (mut d, mut away_from) = p.map.nearest_wall(me);
         for o in p.others {
             if let Some(&a) = o.positions.first() {
-                let gap = me.dist(a) - o.radius;
+                let gap = me.distance(a) - o.radius;
                 if gap < d {
                     d = gap;
                     away_from = a;
@@ -195,7 +195,7 @@ impl Mpc {
             }
         }
         let away = me - away_from;
-        if away.norm() < 1e-9 {
+        if away.length() < 1e-9 {
             return (0.0, ACTION_LIMIT);
         }
         let turn = wrap_degrees(away.y.atan2(away.x).to_degrees() - p.state.theta);
