@@ -160,22 +160,6 @@ impl Obstacles {
         best
     }
 
-    /// Width of the narrowest corridor through `p`: the least sum of the distances to two real
-    /// walls or bounds within `reach` whose nearest points lie on (nearly) opposite sides of `p`;
-    /// infinite in open space, by a single wall or in a room's corner.
-    pub fn corridor_width(&self, p: P2, reach: f64, near: &mut Vec<(f64, P2)>) -> f64 {
-        self.walls_near(p, reach, near);
-        let mut width = f64::INFINITY;
-        for (i, &(d1, p1)) in near.iter().enumerate() {
-            for &(d2, p2) in &near[i + 1..] {
-                if d1 > 1e-9 && d2 > 1e-9 && (p1 - p).dot(p2 - p) < -0.7 * d1 * d2 {
-                    width = width.min(d1 + d2);
-                }
-            }
-        }
-        width
-    }
-
     /// Every real wall and bound within `reach` of `p`, as (distance, nearest point).
     pub fn walls_near(&self, p: P2, reach: f64, out: &mut Vec<(f64, P2)>) {
         out.clear();

@@ -1,14 +1,14 @@
 //! Property tests of the planners: collision-free RRT* paths, monotone path length in the
-//! iteration count, MPC actions inside the bounds, an SCP that reverses no faster than its limit,
-//! an MPC that never steers into a wall, a social preset that never ends a tick inside a wall nor
-//! starts a contact with walkers whose constant velocity it forecasts exactly, and a warm start
-//! shifted by one tick that keeps the plan's motion and its bits.
+//! iteration count, MPC actions inside the bounds, an MPC that never steers into a wall, a
+//! social preset that never ends a tick inside a wall nor starts a contact with walkers whose
+//! constant velocity it forecasts exactly, and a warm start shifted by one tick that keeps the
+//! plan's motion and its bits.
 
 use proptest::prelude::*;
 use sds_planning::geometry::{path_length, three_rooms};
 use sds_planning::mpc::{reference_along, shift_one_tick, unicycle_tick};
 use sds_planning::{
-    Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, P2, Prediction, Rect, RrtConfig, State, rrt_star, visibility,
+    Mpc, MpcConfig, MpcProblem, Obstacles, P2, Prediction, Rect, RrtConfig, State, rrt_star, visibility,
 };
 
 fn rooms(clearance: f64) -> Obstacles {
@@ -89,33 +89,6 @@ proptest! {
             let inside = |(v, w): (f64, f64)| v.abs() <= 2.0 && w.abs() <= 2.0;
             prop_assert!(inside(out.action), "{:?}", out.action);
             prop_assert!(out.plan.iter().all(|&a| inside(a)), "{:?}", out.plan);
-        }
-    }
-
-    #[test]
-    fn the_scp_never_plans_a_faster_reverse_than_its_limit(
-        x in 20f64..580.0, y in 20f64..580.0, theta in -180f64..180.0,
-        refs in prop::collection::vec((-100f64..700.0, -100f64..700.0), 1..11),
-        others in prop::collection::vec((0f64..600.0, 0f64..600.0, -180f64..180.0, -2f64..2.0, -2f64..2.0), 0..12),
-        reverse_limit in 0f64..2.0, last in (-2f64..2.0, -2f64..2.0),
-    ) {
-        let map = rooms(15.0);
-        let reference: Vec<P2> = refs.into_iter().map(|(a, b)| P2::new(a, b)).collect();
-        let mut mpc = Mpc::new(MpcConfig { reverse_limit, ..MpcConfig::social() });
-        let horizon = mpc.cfg.horizon_ticks();
-        let predictions: Vec<Prediction> = others.iter().enumerate().map(|(i, &(ox, oy, ot, v, w))| {
-            let actions = vec![(v, w); horizon];
-            let positions = sds_planning::predict::rollout(State { x: ox, y: oy, theta: ot }, &actions);
-            Prediction { id: i as u32, radius: 10.0, actions, positions }
-        }).collect();
-        let problem = MpcProblem { state: State { x, y, theta }, last_action: last, radius: 10.0, reference: &reference, map: &map, others: &predictions };
-        for _ in 0..2 {
-            let out = mpc.solve(&problem);
-            // The filter's primitives and the guard's escape may still back away at full speed.
-            if matches!(out.status, MpcStatus::Solved { .. }) {
-                prop_assert!(out.plan.iter().all(|&(v, _)| v >= -reverse_limit), "limit {reverse_limit}: {:?}", out.plan);
-            }
-            prop_assert!(out.action.0 >= -2.0 && out.action.0 <= 2.0, "{:?}", out.action);
         }
     }
 

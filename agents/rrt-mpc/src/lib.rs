@@ -36,7 +36,7 @@
 //! predictor's forecast refuses to play, naming the parameter.
 
 use sds_planning::geometry::path_length;
-use sds_planning::mpc::{reference_ahead, reference_along};
+use sds_planning::mpc::reference_along;
 use sds_planning::{
     History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
     RrtStar, Seen, Separation, State, predictor_by_name,
@@ -57,20 +57,6 @@ const STANDING_RANGE: f64 = 250.0;
 const BLOCK_LOOKAHEAD: f64 = 150.0;
 /// Gap (px beyond contact) the global plan keeps from a standing neighbour.
 const STANDING_GAP: f64 = 3.0;
-
-/// Pixels of path ahead searched for a passage to wait before.
-const PASSAGE_LOOKAHEAD: f64 = 100.0;
-
-/// Spacing of the path samples that find a passage, pixels.
-const PASSAGE_SAMPLE: f64 = 4.0;
-
-/// How far before a passage's entry the agent waits, pixels along the path: room for those who
-/// come out to pass.
-const PASSAGE_HOLD_BACK: f64 = 30.0;
-
-/// Predicted speed (px/tick) under which someone in a passage counts as standing there; the MPC
-/// squeezes past them or not, waiting outside would not make them move.
-const PASSAGE_STANDING: f64 = 0.3;
 
 /// The RRT* + MPC agent's state for one episode.
 pub struct RrtMpc {
@@ -103,15 +89,6 @@ pub struct RrtMpc {
     /// A neighbour whose forecast moves less than this (px/tick, averaged over the horizon) is
     /// standing, and the global plan routes round it as round a wall; 0 never does.
     standing_speed: f64,
-    /// How far along the path's current segment the agent has come (a share of it), for
-    /// `hold_progress`.
-    reached: f64,
-    /// Keep the references ahead of the furthest progress along the path, so that being pushed
-    /// back costs tracking (`reference_ahead`); off, they lead on from wherever the agent is.
-    hold_progress: bool,
-    /// Corridor width (px) up to which a stretch of path is a passage that the agent does not
-    /// enter while someone is predicted to come through it the other way; 0 never waits.
-    passage_width: f64,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -167,7 +144,6 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
             standing_margin: number(config, "standing_margin", s.standing_margin, 0.0, true)?,
             walking_speed: number(config, "walking_speed", s.walking_speed, 0.0, true)?,
             slack_weight: number(config, "slack_weight", s.slack_weight, 0.0, false)?,
-            squeeze_width: number(config, "squeeze_width", s.squeeze_width, 0.0, true)?,
             ..s
         }),
         None => None,
@@ -203,16 +179,6 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         closing_gap: number(config, "closing_gap", d.closing_gap, 0.0, true)?,
         closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
         closing_escape: param(config, "closing_escape", d.closing_escape)?,
-        reverse_limit: {
-            let r = number(config, "reverse_limit", d.reverse_limit, 0.0, true)?;
-            if r > sds_planning::mpc::ACTION_LIMIT {
-                return Err(format!(
-                    "parameter `reverse_limit`: {r} must be at most {}",
-                    sds_planning::mpc::ACTION_LIMIT
-                ));
-            }
-            r
-        },
     })
 }
 
@@ -364,7 +330,6 @@ impl RrtMpc {
         let (Some(start), Some(goal)) = (map.nearest_free(me), map.nearest_free(target)) else {
             self.path = vec![me, target];
             self.cursor = 0;
-            self.reached = 0.0;
             return;
         };
         if map.segment_free(start, goal) {
@@ -382,7 +347,6 @@ impl RrtMpc {
             // The old path leads elsewhere: stand until the tree is grown.
             self.path.clear();
             self.cursor = 0;
-            self.reached = 0.0;
         }
     }
 
@@ -392,7 +356,6 @@ impl RrtMpc {
         }
         self.path = waypoints;
         self.cursor = 0;
-        self.reached = 0.0;
     }
 
     fn observe_others(&mut self, obs: &Observation) {
@@ -489,39 +452,6 @@ fn shift_reference(
     reference
 }
 
-/// Points every `spacing` px along the polyline `points` from its start, with their distance
-/// along it, up to `length` px.
-fn samples_along(points: &[P2], spacing: f64, length: f64) -> Vec<(f64, P2)> {
-    let mut out = Vec::new();
-    let Some(&start) = points.first() else { return out };
-    out.push((0.0, start));
-    let mut done = 0.0;
-    let mut next = spacing;
-    for w in points.windows(2) {
-        let len = w[0].distance(w[1]);
-        while next <= done + len && next <= length {
-            out.push((next, w[0] + (w[1] - w[0]) * ((next - done) / len)));
-            next += spacing;
-        }
-        done += len;
-        if next > length {
-            break;
-        }
-    }
-    out
-}
-
-/// References for waiting before a passage: every point further along the path than `hold` px
-/// (reference `i` lies about `(i + 1) · spacing` along it) becomes the waiting point.
-fn hold_reference(mut reference: Vec<P2>, hold: f64, wait: P2, spacing: f64) -> Vec<P2> {
-    for (i, r) in reference.iter_mut().enumerate() {
-        if (i + 1) as f64 * spacing > hold {
-            *r = wait;
-        }
-    }
-    reference
-}
-
 /// Mean distance per tick along a forecast, px/tick.
 fn mean_speed(positions: &[P2]) -> f64 {
     if positions.len() < 2 {
@@ -545,19 +475,17 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 39] = [
+pub const PARAMETERS: [&str; 35] = [
     "clearance",
     "closing_escape",
     "closing_gap",
     "closing_standing_gap",
     "growth",
-    "hold_progress",
     "horizon",
     "iterations",
     "kappa",
     "margin",
     "max_agents",
-    "passage_width",
     "predictor",
     "preset",
     "proxemic_back",
@@ -567,13 +495,11 @@ pub const PARAMETERS: [&str; 39] = [
     "q_c",
     "qp_equilibrate",
     "reference_gap",
-    "reverse_limit",
     "rnn_refresh",
     "rrt_per_tick",
     "safety_filter",
     "slack_weight",
     "sqp",
-    "squeeze_width",
     "standing_margin",
     "standing_speed",
     "step",
@@ -629,8 +555,6 @@ impl Agent for RrtMpc {
             target_chosen_at: 0,
             path: Vec::new(),
             cursor: 0,
-            reached: 0.0,
-            hold_progress: param(&config, "hold_progress", false)?,
             pending: None,
             pending_round_people: false,
             last_replan: 0,
@@ -639,7 +563,6 @@ impl Agent for RrtMpc {
             spots,
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
-            passage_width: number(&config, "passage_width", 0.0, 0.0, true)?,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -701,15 +624,7 @@ impl Agent for RrtMpc {
 
         let cfg = &self.mpc.cfg;
         let spacing = 2.0 * step as f64;
-        let reference = if self.hold_progress && cfg.separation.is_some() {
-            reference_ahead(&self.path, me, &mut self.cursor, &mut self.reached, spacing, steps)
-        } else {
-            reference_along(&self.path, me, &mut self.cursor, spacing, steps)
-        };
-        let reference = match self.passage_hold(me, &predictions, steps * step) {
-            Some((hold, wait)) => hold_reference(reference, hold, wait, spacing),
-            None => reference,
-        };
+        let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
         let reference = if cfg.separation.is_some() && self.reference_gap > 0.0 {
             shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
         } else {
@@ -742,64 +657,6 @@ impl Agent for RrtMpc {
 }
 
 impl RrtMpc {
-    /// Where to wait before a passage on the path ahead that someone is predicted to come through
-    /// (or cross) within the ticks it takes to get through it: the distance along the path to
-    /// wait at and that point. Nothing once the agent is inside a passage (it goes on), and
-    /// nothing for people walking through it the same way (they are followed) or standing in it.
-    fn passage_hold(&self, me: P2, others: &[sds_planning::Prediction], horizon: usize) -> Option<(f64, P2)> {
-        let w = self.passage_width;
-        if w <= 0.0 || self.mpc.cfg.separation.is_none() {
-            return None;
-        }
-        let reach = 0.75 * w;
-        let mut near = Vec::new();
-        let mut narrow = |q: P2| self.map.corridor_width(q, reach, &mut near) <= w;
-        if narrow(me) {
-            return None;
-        }
-        let mut ahead = vec![me];
-        ahead.extend(self.path.iter().skip(self.cursor + 1).copied());
-        let samples = samples_along(&ahead, PASSAGE_SAMPLE, PASSAGE_LOOKAHEAD);
-        let entry = samples.iter().position(|&(_, q)| narrow(q))?;
-        let exit = samples[entry..].iter().position(|&(_, q)| !narrow(q)).map_or(samples.len(), |i| entry + i);
-        let passage = &samples[entry..exit];
-        let (first, last) = (passage[0], passage[passage.len() - 1]);
-        let along = last.1 - first.1;
-        if along.length() < 1e-9 {
-            return None;
-        }
-        let dir = along * (1.0 / along.length());
-        // At full speed, the ticks until the disc is through and clear of the far end.
-        let through = ((last.0 + 2.0 * self.radius) / sds_planning::mpc::ACTION_LIMIT).ceil() as usize;
-        let coming = others.iter().any(|o| {
-            (0..through.min(horizon).min(o.positions.len())).any(|j| {
-                let a = o.positions[j];
-                if !passage.iter().any(|&(_, c)| c.distance(a) < 0.5 * w) {
-                    return false;
-                }
-                let next = o.positions.get(j + 1).copied().unwrap_or(a);
-                let prev = if j > 0 { o.positions[j - 1] } else { a };
-                let vel = (next - prev) * 0.5;
-                let speed = vel.length();
-                speed >= PASSAGE_STANDING && vel.dot(dir) < 0.5 * speed
-            })
-        });
-        if !coming {
-            return None;
-        }
-        let hold = first.0 - PASSAGE_HOLD_BACK;
-        let wait = match samples.iter().rev().find(|&&(s, _)| s <= hold) {
-            Some(&(_, q)) => q,
-            // Closer than that already: back off along the way the path arrives, where free.
-            None => {
-                let to = samples.get(1).map_or(me, |&(_, q)| q) - me;
-                let back = if to.length() > 1e-9 { me - to * (-hold / to.length()) } else { me };
-                if self.map.point_free(back) { back } else { me }
-            }
-        };
-        Some((hold.max(0.0), wait))
-    }
-
     /// Length of the current global path.
     pub fn path_length(&self) -> f64 {
         path_length(&self.path)

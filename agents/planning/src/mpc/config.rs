@@ -1,8 +1,6 @@
 //! The MPC's settings and its two presets: the paper's (`faithful`) and the personal-space one
 //! (`social`).
 
-use super::ACTION_LIMIT;
-
 /// MPC settings; the defaults are the paper's T = 5, Q_c = 5, κ = 1.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcConfig {
@@ -56,9 +54,6 @@ pub struct MpcConfig {
     /// forward or back, that keeps the largest predicted gap over the next `ESCAPE_TICKS`) instead of
     /// only slowing or stopping; the safety filter's primitives must then not close in either.
     pub closing_escape: bool,
-    /// Fastest reverse the SCP may plan, px/tick (at most the action limit). The safety filter's
-    /// primitives and the closing guard's escape may still back away at full speed.
-    pub reverse_limit: f64,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -85,12 +80,6 @@ pub struct Separation {
     /// A neighbour enters a tick's constraints when its predicted centre is within the required
     /// gap plus this many pixels of the plan there.
     pub range: f64,
-    /// Corridor width, pixels, at or below which two discs meeting there keep only
-    /// `standing_margin` and no proxemic cost (0: never). Where walls close in from both sides two
-    /// people cannot pass with a walker's full margin, and a margin that cannot be kept only
-    /// makes the disc back out of the passage for everyone who comes through. The full margin
-    /// returns at 1.5 times this width.
-    pub squeeze_width: f64,
 }
 
 /// An asymmetric Gaussian around each predicted neighbour (Kirby's proxemic model), wider ahead
@@ -138,7 +127,6 @@ impl MpcConfig {
             closing_gap: 0.0,
             closing_standing_gap: 2.0,
             closing_escape: false,
-            reverse_limit: ACTION_LIMIT,
         }
     }
 
@@ -161,7 +149,6 @@ impl MpcConfig {
                 slack_weight: 200.0,
                 stride: 3,
                 range: 30.0,
-                squeeze_width: 0.0,
             }),
             proxemics: Some(Proxemics { weight: 0.5, front: 40.0, side: 24.0, back: 18.0 }),
             safety_filter: true,

@@ -36,7 +36,7 @@ mod reference;
 mod safety;
 
 pub use config::{MpcConfig, Proxemics, Separation};
-pub use reference::{reference_ahead, reference_along};
+pub use reference::reference_along;
 
 /// A unicycle pose: pixels and degrees.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -185,12 +185,6 @@ impl Mpc {
         self.warm_trust = Some(trust.clamp(WARM_TRUST_MIN * t0, WARM_TRUST_MAX * t0));
     }
 
-    /// The SCP's fastest reverse, px/tick, within the action limit.
-    fn reverse_limit(&self) -> f64 {
-        let r = self.cfg.reverse_limit;
-        if r.is_finite() { r.clamp(0.0, ACTION_LIMIT) } else { ACTION_LIMIT }
-    }
-
     fn ticks(&self) -> usize {
         self.cfg.horizon.max(1) * self.cfg.step.max(1)
     }
@@ -240,25 +234,13 @@ impl Mpc {
 
     /// The separation required at tick `j` beyond the discs' contact distance from a neighbour
     /// whose forecast moves `speed` px/tick on average.
-    fn gap(&self, j: usize, speed: f64, open: f64) -> f64 {
+    fn gap(&self, j: usize, speed: f64) -> f64 {
         self.cfg.separation.as_ref().map_or(0.0, |s| {
             let f = if s.walking_speed > 0.0 { (speed / s.walking_speed).clamp(0.0, 1.0) } else { 1.0 };
-            let f = f * open;
             let t = j as f64 / self.ticks().saturating_sub(1).max(1) as f64;
             let margin = s.standing_margin + (s.margin - s.standing_margin) * f;
             margin + s.growth * f * t
         })
-    }
-
-    /// How open the place between the disc at `q` and a neighbour at `a` is: 0 in a corridor of
-    /// at most [`Separation::squeeze_width`] (walls within reach on two opposite sides of the
-    /// midpoint), 1 from 1.5 times that width on, and in open space.
-    fn openness(&self, map: &Obstacles, q: P2, a: P2, near: &mut Vec<(f64, P2)>) -> f64 {
-        let Some(w0) = self.cfg.separation.as_ref().map(|s| s.squeeze_width).filter(|&w| w > 0.0) else {
-            return 1.0;
-        };
-        let width = map.corridor_width((q + a) * 0.5, 0.75 * w0, near);
-        ((width - w0) / (0.5 * w0)).clamp(0.0, 1.0)
     }
 
     /// A neighbour's mean predicted speed over the horizon, px/tick.
@@ -325,7 +307,6 @@ impl Mpc {
         let mut shortfall = vec![0.0f64; others.len()];
         let speeds: Vec<f64> = others.iter().map(|o| self.forecast_speed(o)).collect();
         let mut near = Vec::new();
-        let mut walls = Vec::new();
         for (j, &q) in ro.pos.iter().enumerate() {
             if (j + 1) % k == 0 {
                 cost += c.w_track * (q - Self::reference(p, j / k)).length_sq();
@@ -337,7 +318,6 @@ impl Mpc {
             }
             let social = self.social_tick(j);
             for (oi, o) in others.iter().enumerate() {
-                let mut open = 1.0;
                 if let Some(a) = Self::predicted(o, j) {
                     let d0 = p.radius + o.radius;
                     // Beyond d0 + 36/κ the sigmoid is below 1e-15·Q_c: skip the root and the exp.
@@ -345,12 +325,11 @@ impl Mpc {
                         cost += per_tick * sigmoid(c.q_c, c.kappa, q.distance(a), d0).0;
                     }
                     if social && c.separation.is_some() {
-                        open = self.openness(p.map, q, a, &mut walls);
-                        shortfall[oi] = shortfall[oi].max(d0 + self.gap(j, speeds[oi], open) - q.distance(a));
+                        shortfall[oi] = shortfall[oi].max(d0 + self.gap(j, speeds[oi]) - q.distance(a));
                     }
                 }
                 if social && let Some((pc, _)) = self.proxemic(o, j, q) {
-                    cost += self.social_stride() * pc * open;
+                    cost += self.social_stride() * pc;
                 }
             }
         }
@@ -418,7 +397,6 @@ impl Mpc {
         let speeds: Vec<f64> = others.iter().map(|o| self.forecast_speed(o)).collect();
         let mut slacks = 0;
         let mut near = Vec::new();
-        let mut walls = Vec::new();
         for (j, &q) in ro.pos.iter().enumerate() {
             if (j + 1) % k == 0 {
                 let e = q - Self::reference(p, j / k);
@@ -457,9 +435,8 @@ impl Mpc {
                 if !social {
                     continue;
                 }
-                let open = self.openness(p.map, q, a, &mut walls);
                 if let Some(sep) = &c.separation {
-                    let need = p.radius + o.radius + self.gap(j, speeds[oi], open);
+                    let need = p.radius + o.radius + self.gap(j, speeds[oi]);
                     let d = q.distance(a);
                     if d < need + sep.range {
                         // Linearised about the plan: nᵀ(q + Jδ − a) ≥ need − s, n from them to us.
@@ -480,7 +457,7 @@ impl Mpc {
                 if let Some((pc, gphi)) = self.proxemic(o, j, q) {
                     // c(q + Jδ) ≈ c − c∇φᵀJδ + ½ c (∇φᵀJδ)²: the convex (Gauss-Newton) part of the Hessian.
                     let g = ro.along(j, gphi);
-                    let w = self.social_stride() * open;
+                    let w = self.social_stride();
                     add_row(&mut hess, &mut grad, &g, 0.5 * w * pc, -w * pc);
                 }
             }
@@ -529,10 +506,8 @@ impl Mpc {
         for a in 0..n {
             cols[a].push((2 * a, 1.0));
             cols[a].push((2 * a + 1, -1.0));
-            // Speeds (even variables) may reverse only down to the preset's limit.
-            let low = if a % 2 == 0 { self.reverse_limit() } else { ACTION_LIMIT };
             b.push((ACTION_LIMIT - flat[a]).min(trust).max(0.0));
-            b.push((low + flat[a]).min(trust).max(0.0));
+            b.push((ACTION_LIMIT + flat[a]).min(trust).max(0.0));
         }
         for (r, (row, rhs, slack)) in rows.iter().enumerate() {
             for (a, &val) in row.iter().enumerate() {
@@ -578,10 +553,9 @@ impl Mpc {
     /// Solves one tick and returns the action to apply, always inside the bounds.
     pub fn solve(&mut self, p: &MpcProblem<'_>) -> MpcOutput {
         let t = self.cfg.horizon.max(1);
-        let reverse = self.reverse_limit();
         let clamp = |(v, w): (f64, f64)| {
-            let f = |x: f64, low: f64| if x.is_finite() { x.clamp(-low, ACTION_LIMIT) } else { 0.0 };
-            (f(v, reverse), f(w, ACTION_LIMIT))
+            let f = |x: f64| if x.is_finite() { x.clamp(-ACTION_LIMIT, ACTION_LIMIT) } else { 0.0 };
+            (f(v), f(w))
         };
         let mut candidates: Vec<Vec<(f64, f64)>> =
             [0.0, 35.0, -35.0, 70.0, -70.0].into_iter().map(|b| self.heuristic(p, b)).collect();

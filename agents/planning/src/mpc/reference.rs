@@ -9,33 +9,6 @@ const PROJECTION_TIE: f64 = 2.0;
 /// segment `*cursor` on, so progress never runs backwards), points `spacing` apart along the path,
 /// stopping at its end.
 pub fn reference_along(path: &[P2], from: P2, cursor: &mut usize, spacing: f64, count: usize) -> Vec<P2> {
-    references(path, from, cursor, None, spacing, count)
-}
-
-/// [`reference_along`], but the references never fall back behind the furthest point of the
-/// current segment the agent has been level with (`*reached`, the share of segment `*cursor`;
-/// reset when the path is new). A disc pushed back along its path by someone walking down it
-/// then still has its references ahead, and stepping aside costs less than backing away in
-/// front of them for as long as they walk.
-pub fn reference_ahead(
-    path: &[P2],
-    from: P2,
-    cursor: &mut usize,
-    reached: &mut f64,
-    spacing: f64,
-    count: usize,
-) -> Vec<P2> {
-    references(path, from, cursor, Some(reached), spacing, count)
-}
-
-fn references(
-    path: &[P2],
-    from: P2,
-    cursor: &mut usize,
-    reached: Option<&mut f64>,
-    spacing: f64,
-    count: usize,
-) -> Vec<P2> {
     if path.len() < 2 {
         return vec![path.first().copied().unwrap_or(from); count];
     }
@@ -54,15 +27,8 @@ fn references(
     // already stands, and a plan that waits there one step is found again every tick.
     let best =
         projections.iter().rev().find(|p| p.0 <= nearest + PROJECTION_TIE).copied().unwrap_or((nearest, *cursor, 0.0));
-    let before = *cursor;
     *cursor = best.1;
     let (mut seg, mut t) = (best.1, best.2);
-    if let Some(reached) = reached {
-        if seg == before {
-            t = t.max(*reached);
-        }
-        *reached = t;
-    }
     let mut out = Vec::with_capacity(count);
     for _ in 0..count {
         let mut left = spacing;
