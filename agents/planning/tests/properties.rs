@@ -1,8 +1,8 @@
 //! Property tests of the planners: collision-free RRT* paths, monotone path length in the
 //! iteration count, MPC actions inside the bounds, an MPC that never steers into a wall, a
 //! social preset that never ends a tick inside a wall nor starts a contact with walkers whose
-//! constant velocity it forecasts exactly, and a warm start shifted by one tick that keeps the
-//! plan's motion and its bits.
+//! constant velocity it forecasts exactly, a warm start shifted by one tick that keeps the
+//! plan's motion and its bits, and a tick that keeps to its budget of QP rows.
 
 use proptest::prelude::*;
 use sds_planning::geometry::{path_length, three_rooms};
@@ -93,6 +93,27 @@ proptest! {
     }
 
     #[test]
+    fn a_tick_solves_no_more_constraint_rows_than_its_budget(
+        x in 255f64..275.0, y in 270f64..330.0, theta in -180f64..180.0,
+        others in prop::collection::vec((230f64..300.0, 250f64..370.0, -180f64..180.0, 0f64..1.0), 3..12),
+        budget in 40usize..400,
+    ) {
+        let map = rooms(15.0);
+        let crowd = jam(&others);
+        let s = State { x, y, theta };
+        let reference = jam_reference(s);
+        let problem = jam_problem(s, &reference, &map, &crowd);
+        let out = Mpc::new(MpcConfig { row_budget: budget, ..MpcConfig::social() }).solve(&problem);
+        prop_assert!(out.qps.0 <= 1 || out.qps.1 <= budget, "{} QPs with {} rows in all, budget {budget}", out.qps.0, out.qps.1);
+        // A budget that never binds changes nothing, to the bit.
+        let free = Mpc::new(MpcConfig { row_budget: 0, ..MpcConfig::social() }).solve(&problem);
+        let roomy = Mpc::new(MpcConfig { row_budget: usize::MAX, ..MpcConfig::social() }).solve(&problem);
+        prop_assert_eq!(free.action.0.to_bits(), roomy.action.0.to_bits());
+        prop_assert_eq!(free.action.1.to_bits(), roomy.action.1.to_bits());
+        prop_assert_eq!(free.qps, roomy.qps);
+    }
+
+    #[test]
     fn mpc_never_steers_into_a_corridor_wall(
         x in 100f64..400.0, y in 288f64..312.0, theta in -180f64..180.0,
         target in (-200f64..800.0, -200f64..800.0),
@@ -125,7 +146,65 @@ proptest! {
     }
 }
 
-/// Walkers that really keep a constant action, so the constant-velocity forecast is exact.
+/// Neighbours at (x, y, heading) walking straight at the given speed for the social preset's horizon.
+fn jam(others: &[(f64, f64, f64, f64)]) -> Vec<Prediction> {
+    let horizon = MpcConfig::social().horizon_ticks();
+    others
+        .iter()
+        .enumerate()
+        .map(|(i, &(x, y, theta, v))| {
+            let actions = vec![(v, 0.0); horizon];
+            Prediction {
+                id: i as u32,
+                radius: 10.0,
+                positions: sds_planning::predict::rollout(State { x, y, theta }, &actions),
+                actions,
+            }
+        })
+        .collect()
+}
+
+/// The social preset's references for a disc at `s` heading through the west passage to the
+/// green gem.
+fn jam_reference(s: State) -> Vec<P2> {
+    let path = [P2::new(s.x, s.y), P2::new(265.0, 350.0), P2::new(150.0, 500.0)];
+    reference_along(&path, P2::new(s.x, s.y), &mut 0, 12.0, MpcConfig::social().horizon)
+}
+
+/// One tick of a disc at `s` following `reference` among `crowd`.
+fn jam_problem<'a>(s: State, reference: &'a [P2], map: &'a Obstacles, crowd: &'a [Prediction]) -> MpcProblem<'a> {
+    MpcProblem { state: s, last_action: (0.0, 0.0), radius: 10.0, reference, map, others: crowd }
+}
+
+#[test]
+fn in_a_jam_the_row_budget_cuts_the_ticks_qps() {
+    // Eleven people in and round the west passage's north mouth, the disc inside it.
+    let spots = [
+        (265.0, 323.0, -90.0, 0.3),
+        (243.0, 318.0, -60.0, 0.2),
+        (287.0, 320.0, -120.0, 0.2),
+        (262.0, 343.0, -90.0, 0.5),
+        (240.0, 340.0, -45.0, 0.4),
+        (290.0, 345.0, -135.0, 0.3),
+        (270.0, 277.0, 90.0, 0.3),
+        (255.0, 255.0, 80.0, 0.5),
+        (230.0, 360.0, -30.0, 0.2),
+        (300.0, 365.0, -150.0, 0.2),
+        (265.0, 370.0, -90.0, 0.5),
+    ];
+    let map = rooms(15.0);
+    let crowd = jam(&spots);
+    let s = State { x: 265.0, y: 300.0, theta: 90.0 };
+    let reference = jam_reference(s);
+    let problem = jam_problem(s, &reference, &map, &crowd);
+    let free = Mpc::new(MpcConfig { row_budget: 0, ..MpcConfig::social() }).solve(&problem);
+    let budget = MpcConfig::social().row_budget.max(1);
+    let bounded = Mpc::new(MpcConfig { row_budget: budget, ..MpcConfig::social() }).solve(&problem);
+    assert!(free.qps.1 > budget, "the jam is no jam: {:?}", free.qps);
+    assert!(bounded.qps.0 < free.qps.0 && bounded.qps.1 <= budget, "bounded {:?}, free {:?}", bounded.qps, free.qps);
+}
+
+/// Walkers that really keep a constant action, so the constant-velocity forecast is exact./// Walkers that really keep a constant action, so the constant-velocity forecast is exact.
 fn walkers_at(states: &[(State, f64)], horizon: usize) -> Vec<Prediction> {
     states
         .iter()

@@ -26,7 +26,8 @@
 //! the disc stands; social 2, faithful 0, which turns it off), `closing_standing_gap` (the gap
 //! from someone standing, at most `closing_gap`, growing to it at 1 px/tick; social 0.5) and
 //! `closing_escape` (`true`, the social preset's: back or drive away instead of standing when
-//! that keeps a larger predicted gap, and no filter primitive may close in);
+//! that keeps a larger predicted gap, and no filter primitive may close in); `row_budget`
+//! (constraint rows the SCP's QPs may solve in one tick, the first QP always; 0: no budget);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -179,6 +180,7 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         closing_gap: number(config, "closing_gap", d.closing_gap, 0.0, true)?,
         closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
         closing_escape: param(config, "closing_escape", d.closing_escape)?,
+        row_budget: count(config, "row_budget", d.row_budget, 0)?,
     })
 }
 
@@ -475,7 +477,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 35] = [
+pub const PARAMETERS: [&str; 36] = [
     "clearance",
     "closing_escape",
     "closing_gap",
@@ -496,6 +498,7 @@ pub const PARAMETERS: [&str; 35] = [
     "qp_equilibrate",
     "reference_gap",
     "rnn_refresh",
+    "row_budget",
     "rrt_per_tick",
     "safety_filter",
     "slack_weight",

@@ -54,6 +54,11 @@ pub struct MpcConfig {
     /// forward or back, that keeps the largest predicted gap over the next `ESCAPE_TICKS`) instead of
     /// only slowing or stopping; the safety filter's primitives must then not close in either.
     pub closing_escape: bool,
+    /// Constraint rows (separation and wall half-planes) the SCP may solve in one tick, summed
+    /// over its QPs; a QP that would pass it is not solved, though the first always is (0: no
+    /// budget). A QP's cost grows with its rows, and in a jam with a dozen neighbours within
+    /// reach four of them passed the 500 M fuel budget of a planning tick.
+    pub row_budget: usize,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -127,6 +132,7 @@ impl MpcConfig {
             closing_gap: 0.0,
             closing_standing_gap: 2.0,
             closing_escape: false,
+            row_budget: 0,
         }
     }
 
@@ -167,6 +173,10 @@ impl MpcConfig {
             closing_gap: 2.0,
             closing_standing_gap: 0.5,
             closing_escape: true,
+            // Chosen on validation rooms (docs/RESULTS.md, "Sixth round"): in a jam, four QPs of
+            // 150-170 rows each passed a planning tick's fuel budget; at 300 rows the ghost rooms
+            // and the reactive crowd showed no difference in time, contacts or success.
+            row_budget: 300,
             ..Self::faithful()
         }
     }

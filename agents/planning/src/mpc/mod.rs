@@ -85,6 +85,18 @@ pub struct MpcOutput {
     pub cost: f64,
     /// How it was found.
     pub status: MpcStatus,
+    /// QPs solved this tick, and their constraint rows in all: the tick's work.
+    pub qps: (usize, usize),
+}
+
+/// What one linearised QP gave.
+enum QpStep {
+    /// The step δU and the QP's constraint rows.
+    Step(Vec<f64>, usize),
+    /// clarabel failed.
+    Failed,
+    /// Solving it would pass the tick's row budget ([`MpcConfig::row_budget`]).
+    OverBudget,
 }
 
 /// The problem of one tick: where the agent is, where it should go, what is around.
@@ -373,8 +385,9 @@ impl Mpc {
             .collect()
     }
 
-    /// One linearised QP around `u`; returns the step δU, or `None` when clarabel fails.
-    fn qp_step(&self, p: &MpcProblem<'_>, u: &[(f64, f64)], ro: &Rollout, trust: f64) -> Option<Vec<f64>> {
+    /// One linearised QP around `u`: the step δU, unless clarabel fails or the QP has more than
+    /// `room` constraint rows.
+    fn qp_step(&self, p: &MpcProblem<'_>, u: &[(f64, f64)], ro: &Rollout, trust: f64, room: usize) -> QpStep {
         let c = &self.cfg;
         let n = 2 * u.len();
         let k = c.step.max(1);
@@ -486,6 +499,9 @@ impl Mpc {
         for a in 0..n {
             hess[(a, a)] += 1e-3 + 0.05 / trust.max(1e-3);
         }
+        if rows.len() > room {
+            return QpStep::OverBudget;
+        }
         // Variables: δ (n), then one slack per constrained neighbour, priced linearly.
         let nv = n + slacks;
         let rho = c.separation.as_ref().map_or(0.0, |s| s.slack_weight);
@@ -539,14 +555,16 @@ impl Mpc {
             tol_feas: 1e-6,
             ..DefaultSettings::default()
         };
-        let mut solver = DefaultSolver::new(&p_mat, &q_full, &a_mat, &b, &[NonnegativeConeT(m)], settings).ok()?;
+        let Ok(mut solver) = DefaultSolver::new(&p_mat, &q_full, &a_mat, &b, &[NonnegativeConeT(m)], settings) else {
+            return QpStep::Failed;
+        };
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
                 let x = solver.solution.x[..n].to_vec();
-                x.iter().all(|v| v.is_finite()).then_some(x)
+                if x.iter().all(|v| v.is_finite()) { QpStep::Step(x, rows.len()) } else { QpStep::Failed }
             }
-            _ => None,
+            _ => QpStep::Failed,
         }
     }
 
@@ -581,11 +599,25 @@ impl Mpc {
         let mut trust = self.warm_trust.take().unwrap_or(self.cfg.trust);
         let mut accepted = 0;
         let mut failed = false;
+        let mut qps = (0, 0);
         for _ in 0..self.cfg.iterations {
             let ro = self.rollout(p.state, &u, true);
-            let Some(delta) = self.qp_step(p, &u, &ro, trust) else {
-                failed = true;
-                break;
+            // The first QP always runs; later ones only while the tick's rows stay in budget.
+            let room = match self.cfg.row_budget {
+                0 => usize::MAX,
+                _ if qps.0 == 0 => usize::MAX,
+                budget => budget.saturating_sub(qps.1),
+            };
+            let delta = match self.qp_step(p, &u, &ro, trust, room) {
+                QpStep::Step(delta, rows) => {
+                    qps = (qps.0 + 1, qps.1 + rows);
+                    delta
+                }
+                QpStep::OverBudget => break,
+                QpStep::Failed => {
+                    failed = true;
+                    break;
+                }
             };
             let next: Vec<(f64, f64)> =
                 u.iter().enumerate().map(|(i, &(v, w))| clamp((v + delta[2 * i], w + delta[2 * i + 1]))).collect();
@@ -614,7 +646,7 @@ impl Mpc {
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
             let cost = self.evaluate(p, &plan, &ro).cost;
-            return MpcOutput { action, plan, trajectory: ro.pos, cost, status: MpcStatus::Fallback };
+            return MpcOutput { action, plan, trajectory: ro.pos, cost, status: MpcStatus::Fallback, qps };
         }
         if self.cfg.safety_filter
             && let Some(action) = self.filter(p, &u)
@@ -625,13 +657,13 @@ impl Mpc {
             let plan = vec![action; t];
             let ro = self.rollout(p.state, &plan, false);
             let cost = self.evaluate(p, &plan, &ro).cost;
-            return MpcOutput { action, plan, trajectory: ro.pos, cost, status: MpcStatus::Filtered };
+            return MpcOutput { action, plan, trajectory: ro.pos, cost, status: MpcStatus::Filtered, qps };
         }
         let ro = self.rollout(p.state, &u, false);
         let cost = self.evaluate(p, &u, &ro).cost;
         self.keep_warm(u.clone(), trust);
         let action = self.closing_guard(p, self.wall_guard(p, u[0]));
-        MpcOutput { action, plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted } }
+        MpcOutput { action, plan: u, trajectory: ro.pos, cost, status: MpcStatus::Solved { accepted }, qps }
     }
 }
 
