@@ -148,20 +148,8 @@ proptest! {
 
 /// Neighbours at (x, y, heading) walking straight at the given speed for the social preset's horizon.
 fn jam(others: &[(f64, f64, f64, f64)]) -> Vec<Prediction> {
-    let horizon = MpcConfig::social().horizon_ticks();
-    others
-        .iter()
-        .enumerate()
-        .map(|(i, &(x, y, theta, v))| {
-            let actions = vec![(v, 0.0); horizon];
-            Prediction {
-                id: i as u32,
-                radius: 10.0,
-                positions: sds_planning::predict::rollout(State { x, y, theta }, &actions),
-                actions,
-            }
-        })
-        .collect()
+    let states: Vec<(State, f64)> = others.iter().map(|&(x, y, theta, v)| (State { x, y, theta }, v)).collect();
+    walkers_at(&states, MpcConfig::social().horizon_ticks())
 }
 
 /// The social preset's references for a disc at `s` heading through the west passage to the
