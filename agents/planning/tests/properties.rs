@@ -114,31 +114,6 @@ proptest! {
     }
 
     #[test]
-    fn a_trimmed_qp_carries_no_more_rows_than_its_cap(
-        x in 255f64..275.0, y in 270f64..330.0, theta in -180f64..180.0,
-        others in prop::collection::vec((230f64..300.0, 250f64..370.0, -180f64..180.0, 0f64..1.0), 3..12),
-        cap in 20usize..120,
-    ) {
-        let map = rooms(15.0);
-        let crowd = jam(&others);
-        let s = State { x, y, theta };
-        let reference = jam_reference(s);
-        let problem = jam_problem(s, &reference, &map, &crowd);
-        let cfg = MpcConfig { row_trim: true, qp_rows: cap, ..MpcConfig::social() };
-        let out = Mpc::new(cfg.clone()).solve(&problem);
-        prop_assert!(out.qps.1 <= out.qps.0 * cap, "{} QPs with {} rows in all, cap {cap}", out.qps.0, out.qps.1);
-        prop_assert!(out.qps.1 <= cfg.row_budget.max(cap), "{:?} past the budget", out.qps);
-        let inside = |(v, w): (f64, f64)| v.abs() <= 2.0 && w.abs() <= 2.0;
-        prop_assert!(inside(out.action), "{:?}", out.action);
-        // A cap that never binds changes nothing, to the bit.
-        let free = Mpc::new(MpcConfig { row_trim: true, qp_rows: 0, ..MpcConfig::social() }).solve(&problem);
-        let roomy = Mpc::new(MpcConfig { row_trim: true, qp_rows: usize::MAX, ..MpcConfig::social() }).solve(&problem);
-        prop_assert_eq!(free.action.0.to_bits(), roomy.action.0.to_bits());
-        prop_assert_eq!(free.action.1.to_bits(), roomy.action.1.to_bits());
-        prop_assert_eq!(free.qps, roomy.qps);
-    }
-
-    #[test]
     fn mpc_never_steers_into_a_corridor_wall(
         x in 100f64..400.0, y in 288f64..312.0, theta in -180f64..180.0,
         target in (-200f64..800.0, -200f64..800.0),
@@ -189,52 +164,32 @@ fn jam_problem<'a>(s: State, reference: &'a [P2], map: &'a Obstacles, crowd: &'a
     MpcProblem { state: s, last_action: (0.0, 0.0), radius: 10.0, reference, map, others: crowd }
 }
 
-/// Eleven people in and round the west passage's north mouth, with a disc inside it at (265, 300).
-const JAM: [(f64, f64, f64, f64); 11] = [
-    (265.0, 323.0, -90.0, 0.3),
-    (243.0, 318.0, -60.0, 0.2),
-    (287.0, 320.0, -120.0, 0.2),
-    (262.0, 343.0, -90.0, 0.5),
-    (240.0, 340.0, -45.0, 0.4),
-    (290.0, 345.0, -135.0, 0.3),
-    (270.0, 277.0, 90.0, 0.3),
-    (255.0, 255.0, 80.0, 0.5),
-    (230.0, 360.0, -30.0, 0.2),
-    (300.0, 365.0, -150.0, 0.2),
-    (265.0, 370.0, -90.0, 0.5),
-];
-
 #[test]
 fn in_a_jam_the_row_budget_cuts_the_ticks_qps() {
+    // Eleven people in and round the west passage's north mouth, the disc inside it.
+    let spots = [
+        (265.0, 323.0, -90.0, 0.3),
+        (243.0, 318.0, -60.0, 0.2),
+        (287.0, 320.0, -120.0, 0.2),
+        (262.0, 343.0, -90.0, 0.5),
+        (240.0, 340.0, -45.0, 0.4),
+        (290.0, 345.0, -135.0, 0.3),
+        (270.0, 277.0, 90.0, 0.3),
+        (255.0, 255.0, 80.0, 0.5),
+        (230.0, 360.0, -30.0, 0.2),
+        (300.0, 365.0, -150.0, 0.2),
+        (265.0, 370.0, -90.0, 0.5),
+    ];
     let map = rooms(15.0);
-    let crowd = jam(&JAM);
+    let crowd = jam(&spots);
     let s = State { x: 265.0, y: 300.0, theta: 90.0 };
     let reference = jam_reference(s);
     let problem = jam_problem(s, &reference, &map, &crowd);
     let free = Mpc::new(MpcConfig { row_budget: 0, ..MpcConfig::social() }).solve(&problem);
     let budget = MpcConfig::social().row_budget.max(1);
-    let bounded =
-        Mpc::new(MpcConfig { row_budget: budget, row_trim: false, qp_rows: 0, ..MpcConfig::social() }).solve(&problem);
+    let bounded = Mpc::new(MpcConfig { row_budget: budget, ..MpcConfig::social() }).solve(&problem);
     assert!(free.qps.1 > budget, "the jam is no jam: {:?}", free.qps);
     assert!(bounded.qps.0 < free.qps.0 && bounded.qps.1 <= budget, "bounded {:?}, free {:?}", bounded.qps, free.qps);
-}
-
-#[test]
-fn in_a_jam_trimmed_qps_keep_the_tick_solving() {
-    // The jam above: dropping whole QPs leaves one or two; trimming each to its tightest rows
-    // keeps more of them within the same budget.
-    let map = rooms(15.0);
-    let crowd = jam(&JAM);
-    let s = State { x: 265.0, y: 300.0, theta: 90.0 };
-    let reference = jam_reference(s);
-    let problem = jam_problem(s, &reference, &map, &crowd);
-    let social = MpcConfig::social();
-    let dropped = Mpc::new(MpcConfig { row_trim: false, qp_rows: 0, ..social.clone() }).solve(&problem);
-    let trimmed = Mpc::new(MpcConfig { row_trim: true, qp_rows: 0, ..social.clone() }).solve(&problem);
-    let capped = Mpc::new(MpcConfig { row_trim: true, qp_rows: 75, ..social.clone() }).solve(&problem);
-    assert!(trimmed.qps.0 > dropped.qps.0, "trimmed {:?}, dropped {:?}", trimmed.qps, dropped.qps);
-    assert!(trimmed.qps.1 <= social.row_budget, "trimmed {:?}", trimmed.qps);
-    assert!(capped.qps.0 > dropped.qps.0 && capped.qps.1 <= capped.qps.0 * 75, "capped {:?}", capped.qps);
 }
 
 /// Walkers that really keep a constant action, so the constant-velocity forecast is exact.

@@ -27,9 +27,7 @@
 //! from someone standing, at most `closing_gap`, growing to it at 1 px/tick; social 0.5) and
 //! `closing_escape` (`true`, the social preset's: back or drive away instead of standing when
 //! that keeps a larger predicted gap, and no filter primitive may close in); `row_budget`
-//! (constraint rows the SCP's QPs may solve in one tick, the first QP always; 0: no budget),
-//! `row_trim` (a QP over the budget keeps its walls and tightest half-planes instead of not
-//! being solved) and `qp_rows` (rows one QP may carry, the rest trimmed; 0: no cap);
+//! (constraint rows the SCP's QPs may solve in one tick, the first QP always; 0: no budget);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -183,8 +181,6 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
         closing_escape: param(config, "closing_escape", d.closing_escape)?,
         row_budget: count(config, "row_budget", d.row_budget, 0)?,
-        row_trim: param(config, "row_trim", d.row_trim)?,
-        qp_rows: count(config, "qp_rows", d.qp_rows, 0)?,
     })
 }
 
@@ -481,7 +477,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 38] = [
+pub const PARAMETERS: [&str; 36] = [
     "clearance",
     "closing_escape",
     "closing_gap",
@@ -500,11 +496,9 @@ pub const PARAMETERS: [&str; 38] = [
     "proxemic_weight",
     "q_c",
     "qp_equilibrate",
-    "qp_rows",
     "reference_gap",
     "rnn_refresh",
     "row_budget",
-    "row_trim",
     "rrt_per_tick",
     "safety_filter",
     "slack_weight",

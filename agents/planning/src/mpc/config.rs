@@ -59,12 +59,6 @@ pub struct MpcConfig {
     /// budget). A QP's cost grows with its rows, and in a jam with a dozen neighbours within
     /// reach four of them passed the 500 M fuel budget of a planning tick.
     pub row_budget: usize,
-    /// A QP over its room keeps every wall row and its most binding separation rows (smallest
-    /// predicted gap beyond the need first) instead of not being solved.
-    pub row_trim: bool,
-    /// Constraint rows one QP may carry (0: no cap); rows beyond it are trimmed as with
-    /// `row_trim`, so a jam's tick still runs all its QPs.
-    pub qp_rows: usize,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -139,8 +133,6 @@ impl MpcConfig {
             closing_standing_gap: 2.0,
             closing_escape: false,
             row_budget: 0,
-            row_trim: false,
-            qp_rows: 0,
         }
     }
 

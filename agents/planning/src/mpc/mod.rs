@@ -151,9 +151,6 @@ struct Merit {
     separation: f64,
 }
 
-/// A trimmed QP keeps at least this many separation rows, or is not solved: fewer would let
-/// the step walk into whoever was cut.
-const MIN_TRIMMED_ROWS: usize = 8;
 /// Bounds on a carried-over trust region, as multiples of [`MpcConfig::trust`].
 const WARM_TRUST_MIN: f64 = 0.25;
 /// See [`WARM_TRUST_MIN`].
@@ -503,23 +500,7 @@ impl Mpc {
             hess[(a, a)] += 1e-3 + 0.05 / trust.max(1e-3);
         }
         if rows.len() > room {
-            if !(c.row_trim || c.qp_rows > 0) {
-                return QpStep::OverBudget;
-            }
-            // Keep the walls and the tightest half-planes: a slack row far from binding costs
-            // the factorisation as much as one that decides the step.
-            let walls = rows.iter().filter(|r| r.2.is_none()).count();
-            if room < walls + MIN_TRIMMED_ROWS {
-                return QpStep::OverBudget;
-            }
-            // Stable sort: walls first, then separation rows by rhs (their gap beyond the need).
-            rows.sort_by(|a, b| match (a.2, b.2) {
-                (None, None) => std::cmp::Ordering::Equal,
-                (None, Some(_)) => std::cmp::Ordering::Less,
-                (Some(_), None) => std::cmp::Ordering::Greater,
-                (Some(_), Some(_)) => a.1.total_cmp(&b.1),
-            });
-            rows.truncate(room);
+            return QpStep::OverBudget;
         }
         // Variables: δ (n), then one slack per constrained neighbour, priced linearly.
         let nv = n + slacks;
@@ -622,14 +603,10 @@ impl Mpc {
         for _ in 0..self.cfg.iterations {
             let ro = self.rollout(p.state, &u, true);
             // The first QP always runs; later ones only while the tick's rows stay in budget.
-            let left = match self.cfg.row_budget {
+            let room = match self.cfg.row_budget {
                 0 => usize::MAX,
                 _ if qps.0 == 0 => usize::MAX,
                 budget => budget.saturating_sub(qps.1),
-            };
-            let room = match self.cfg.qp_rows {
-                0 => left,
-                cap => left.min(cap),
             };
             let delta = match self.qp_step(p, &u, &ro, trust, room) {
                 QpStep::Step(delta, rows) => {
