@@ -38,6 +38,7 @@
 
 use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
+use sds_planning::predict::{ConstantVelocity, Prediction};
 use sds_planning::{
     History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
     RrtStar, Seen, Separation, State, predictor_by_name,
@@ -58,6 +59,11 @@ const STANDING_RANGE: f64 = 250.0;
 const BLOCK_LOOKAHEAD: f64 = 150.0;
 /// Gap (px beyond contact) the global plan keeps from a standing neighbour.
 const STANDING_GAP: f64 = 3.0;
+/// Gap (px beyond contact) a path squeezed past someone standing keeps from the walls: the
+/// MPC's wall margin and a half pixel.
+const SQUEEZE_WALL: f64 = 2.5;
+/// Points round a standing person that a squeezed path may pass through.
+const SQUEEZE_POINTS: usize = 24;
 
 /// The RRT* + MPC agent's state for one episode.
 pub struct RrtMpc {
@@ -90,6 +96,12 @@ pub struct RrtMpc {
     /// A neighbour whose forecast moves less than this (px/tick, averaged over the horizon) is
     /// standing, and the global plan routes round it as round a wall; 0 never does.
     standing_speed: f64,
+    /// Observed ticks over which a neighbour who moved slower than `standing_speed` is taken to
+    /// go on standing: a learned forecast of them is replaced by constant velocity; 0 never is.
+    hold_standing: usize,
+    /// When no global path keeps [`STANDING_GAP`] round the people standing on the path, shift
+    /// the path past the first of them through a gap the local planner can still pass.
+    squeeze: bool,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -181,6 +193,7 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
         closing_escape: param(config, "closing_escape", d.closing_escape)?,
         row_budget: count(config, "row_budget", d.row_budget, 0)?,
+        filter_margins: param(config, "filter_margins", d.filter_margins)?,
     })
 }
 
@@ -284,10 +297,96 @@ impl RrtMpc {
                     None if self.pending_round_people && self.path.is_empty() => {
                         self.start_plan(tick, me, target, &[]);
                     }
+                    None if self.pending_round_people && self.squeeze => {
+                        self.squeeze_past(me, standing);
+                    }
                     None => {}
                 }
             }
         }
+    }
+
+    /// Routes the path past the first person standing on its next [`BLOCK_LOOKAHEAD`] px through
+    /// a point [`STANDING_GAP`] (and a half pixel) beyond contact with them that keeps
+    /// [`SQUEEZE_WALL`] from the walls, the one that makes the detour shortest: the global plan's
+    /// wall clearance (`clearance`, 5 px) and its squares round people close gaps that the MPC's
+    /// 2 px margins still pass, such as a passage half filled by someone who stands in it, where
+    /// the robot would otherwise wait for as long as they stand. Returns whether the path changed.
+    fn squeeze_past(&mut self, me: P2, standing: &[(P2, f64)]) -> bool {
+        let keep = |r: f64| self.radius + r + STANDING_GAP;
+        let mut travelled = 0.0;
+        let mut found = None;
+        for i in self.cursor..self.path.len().saturating_sub(1) {
+            let (a, b) = (if i == self.cursor { me } else { self.path[i] }, self.path[i + 1]);
+            let blocking = standing
+                .iter()
+                .filter(|&&(c, r)| segment_distance(c, a, b) < keep(r))
+                .min_by(|x, y| x.0.distance(a).total_cmp(&y.0.distance(a)));
+            if let Some(&person) = blocking {
+                found = Some((i, person));
+                break;
+            }
+            travelled += a.distance(b);
+            if travelled > BLOCK_LOOKAHEAD {
+                break;
+            }
+        }
+        let Some((i, (c, r))) = found else { return false };
+        // Rejoin the path at its first waypoint clear of them (an earlier squeeze's point is not).
+        let mut k = i + 1;
+        while k + 1 < self.path.len() && self.path[k].distance(c) < keep(r) + 0.5 {
+            k += 1;
+        }
+        let b = self.path[k];
+        let tight = Obstacles::new(self.map.width, self.map.height, self.map.walls.clone(), self.radius + SQUEEZE_WALL);
+        // No leg may pass nearer anyone standing than the global plan keeps, nor nearer than now.
+        let clear = |x: P2, y: P2| {
+            standing.iter().all(|&(q, rq)| segment_distance(q, x, y) >= keep(rq).min(q.distance(x) - 0.5))
+        };
+        // A small visibility graph: here, the rejoining waypoint and points round the person.
+        let mut nodes = vec![me, b];
+        nodes.extend(
+            (0..SQUEEZE_POINTS)
+                .map(|n| {
+                    let t = n as f64 * std::f64::consts::TAU / SQUEEZE_POINTS as f64;
+                    c + P2::new(t.cos(), t.sin()) * (keep(r) + 0.5)
+                })
+                .filter(|&p| self.map.nearest_wall(p).0 >= self.radius + SQUEEZE_WALL),
+        );
+        let edge = |x: usize, y: usize| tight.segment_free(nodes[x], nodes[y]) && clear(nodes[x], nodes[y]);
+        // Dijkstra from `me` (node 0) to `b` (node 1) over at most 26 nodes.
+        let mut dist = vec![f64::INFINITY; nodes.len()];
+        let mut prev = vec![usize::MAX; nodes.len()];
+        let mut done = vec![false; nodes.len()];
+        dist[0] = 0.0;
+        while let Some(u) =
+            (0..nodes.len()).filter(|&u| !done[u] && dist[u].is_finite()).min_by(|&x, &y| dist[x].total_cmp(&dist[y]))
+        {
+            done[u] = true;
+            if u == 1 {
+                break;
+            }
+            for v in 0..nodes.len() {
+                let d = dist[u] + nodes[u].distance(nodes[v]);
+                if !done[v] && d < dist[v] && edge(u, v) {
+                    dist[v] = d;
+                    prev[v] = u;
+                }
+            }
+        }
+        if !dist[1].is_finite() {
+            return false;
+        }
+        let mut via = Vec::new();
+        let mut at = prev[1];
+        while at != 0 {
+            via.push(nodes[at]);
+            at = prev[at];
+        }
+        via.push(me);
+        via.reverse();
+        self.path.splice(self.cursor..k, via);
+        true
     }
 
     /// Whether a standing neighbour is within reach of the path's next [`BLOCK_LOOKAHEAD`] px.
@@ -477,12 +576,14 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 36] = [
+pub const PARAMETERS: [&str; 39] = [
     "clearance",
     "closing_escape",
     "closing_gap",
     "closing_standing_gap",
+    "filter_margins",
     "growth",
+    "hold_standing",
     "horizon",
     "iterations",
     "kappa",
@@ -503,6 +604,7 @@ pub const PARAMETERS: [&str; 36] = [
     "safety_filter",
     "slack_weight",
     "sqp",
+    "squeeze",
     "standing_margin",
     "standing_speed",
     "step",
@@ -566,6 +668,8 @@ impl Agent for RrtMpc {
             spots,
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
+            hold_standing: count(&config, "hold_standing", 0, 0)?,
+            squeeze: param(&config, "squeeze", false)?,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -601,6 +705,9 @@ impl Agent for RrtMpc {
         }
         let (steps, step) = (self.mpc.cfg.horizon, self.mpc.cfg.step);
         let mut predictions = self.predictor.predict(&self.history, steps * step);
+        if self.hold_standing > 0 && self.predictor.name() == "rnn" {
+            self.hold_the_standing(&mut predictions, steps * step);
+        }
         predictions.sort_by(|a, b| {
             let da = a.positions.first().map_or(f64::INFINITY, |p| p.distance(me));
             let db = b.positions.first().map_or(f64::INFINITY, |p| p.distance(me));
@@ -660,6 +767,33 @@ impl Agent for RrtMpc {
 }
 
 impl RrtMpc {
+    /// Replaces the forecast of everyone observed standing over the last `hold_standing` ticks by
+    /// constant velocity (standing on).
+    fn hold_the_standing(&self, predictions: &mut [Prediction], horizon: usize) {
+        let window = self.hold_standing;
+        let at = |s: State| P2::new(s.x, s.y);
+        let still: Vec<u32> = self
+            .history
+            .current()
+            .filter(|(_, t)| {
+                let last = t[t.len() - 1];
+                t.len() > window
+                    && t[t.len() - 1 - window..].windows(2).all(|w| w[1].tick == w[0].tick + 1)
+                    && at(t[t.len() - 1 - window].state).distance(at(last.state)) < self.standing_speed * window as f64
+            })
+            .map(|(id, _)| id)
+            .collect();
+        if still.is_empty() {
+            return;
+        }
+        let cv = ConstantVelocity.predict(&self.history, horizon);
+        for p in predictions.iter_mut().filter(|p| still.contains(&p.id)) {
+            if let Some(c) = cv.iter().find(|c| c.id == p.id) {
+                *p = c.clone();
+            }
+        }
+    }
+
     /// Length of the current global path.
     pub fn path_length(&self) -> f64 {
         path_length(&self.path)

@@ -59,6 +59,10 @@ pub struct MpcConfig {
     /// budget). A QP's cost grows with its rows, and in a jam with a dozen neighbours within
     /// reach four of them passed the 500 M fuel budget of a planning tick.
     pub row_budget: usize,
+    /// The safety filter steps in at the separation's own gap from a neighbour (the standing
+    /// margin from someone standing) where that is under its 3 px, instead of at 3 px from
+    /// everyone: otherwise it forbids passing someone standing as close as the QP allows.
+    pub filter_margins: bool,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -133,6 +137,7 @@ impl MpcConfig {
             closing_standing_gap: 2.0,
             closing_escape: false,
             row_budget: 0,
+            filter_margins: false,
         }
     }
 

@@ -40,6 +40,14 @@ impl Mpc {
         let mut gap = f64::INFINITY;
         let mut wall_ok = true;
         let mut wall_now = p.map.nearest_wall(P2::new(s.x, s.y)).0;
+        let others = &p.others[..p.others.len().min(self.cfg.max_agents)];
+        // What the filter allows beyond its own gap: the separation's smaller gap, if any.
+        let slack: Vec<f64> = others
+            .iter()
+            .map(|o| {
+                if self.cfg.filter_margins { (FILTER_GAP - self.gap(0, self.forecast_speed(o))).max(0.0) } else { 0.0 }
+            })
+            .collect();
         for j in 0..FILTER_TICKS {
             let (v, w) = plan[(j / k).min(plan.len() - 1)];
             s = unicycle_tick(s, v, w);
@@ -49,9 +57,9 @@ impl Mpc {
                 wall_ok = false;
             }
             wall_now = wall;
-            for o in p.others.iter().take(self.cfg.max_agents) {
+            for (o, allow) in others.iter().zip(&slack) {
                 if let Some(a) = Self::predicted(o, j) {
-                    gap = gap.min(q.distance(a) - p.radius - o.radius);
+                    gap = gap.min(q.distance(a) - p.radius - o.radius + allow);
                 }
             }
         }
