@@ -28,6 +28,13 @@
 //! `closing_escape` (`true`, the social preset's: back or drive away instead of standing when
 //! that keeps a larger predicted gap, and no filter primitive may close in); `row_budget`
 //! (constraint rows the SCP's QPs may solve in one tick, the first QP always; 0: no budget);
+//! `filter_margins` (`true`, the social preset's: the safety filter steps in at the separation's
+//! own gap from someone standing, less half a pixel, instead of 3 px from everyone);
+//! `hold_standing` (ticks, 60: with `rnn` and the social preset, someone observed moving slower
+//! than `standing_speed` over that many ticks is forecast at constant velocity, i.e. standing
+//! on, instead of by the network; 0 never); `squeeze` (`false`; tried in the seventh round: when
+//! no global path keeps its gaps round the people standing on it, route past the first of them
+//! through a small visibility graph of points 3.5 px beyond contact);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -525,6 +532,9 @@ fn shift_reference(
     // The agent's radius plus the gap to keep beyond contact.
     radius: f64,
     step: usize,
+    // With the map and a wall gap, a point is not moved nearer a wall than that (a path
+    // squeezed past someone standing already keeps its gap from them).
+    walls: Option<(&Obstacles, f64)>,
 ) -> Vec<P2> {
     let mut prev = me;
     for (i, r) in reference.iter_mut().enumerate() {
@@ -547,7 +557,11 @@ fn shift_reference(
             // Keep the point's progress along the path; move it just clear of the neighbour.
             let ahead = off.dot(dir);
             let lateral = (need * need - ahead * ahead).max(0.0).sqrt();
-            *r = a + dir * ahead + left * (sign * lateral);
+            let moved = a + dir * ahead + left * (sign * lateral);
+            if walls.is_some_and(|(map, gap)| map.nearest_wall(moved).0 < gap) {
+                continue;
+            }
+            *r = moved;
         }
     }
     reference
@@ -668,7 +682,7 @@ impl Agent for RrtMpc {
             spots,
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
-            hold_standing: count(&config, "hold_standing", 0, 0)?,
+            hold_standing: count(&config, "hold_standing", 60, 0)?,
             squeeze: param(&config, "squeeze", false)?,
         };
         agent.goal = Some(config.goal);
@@ -705,7 +719,8 @@ impl Agent for RrtMpc {
         }
         let (steps, step) = (self.mpc.cfg.horizon, self.mpc.cfg.step);
         let mut predictions = self.predictor.predict(&self.history, steps * step);
-        if self.hold_standing > 0 && self.predictor.name() == "rnn" {
+        // The faithful preset keeps the paper's forecasts as they come.
+        if self.hold_standing > 0 && self.mpc.cfg.separation.is_some() && self.predictor.name() == "rnn" {
             self.hold_the_standing(&mut predictions, steps * step);
         }
         predictions.sort_by(|a, b| {
@@ -736,7 +751,8 @@ impl Agent for RrtMpc {
         let spacing = 2.0 * step as f64;
         let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
         let reference = if cfg.separation.is_some() && self.reference_gap > 0.0 {
-            shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
+            let walls = self.squeeze.then_some((&self.map, self.radius + SQUEEZE_WALL));
+            shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step, walls)
         } else {
             reference
         };

@@ -333,3 +333,108 @@ fn replans_round_people_standing_across_the_path() {
     assert!(reached, "did not get round the standing pair, ended at {end:?}");
     assert!(closest >= 2.0 * RADIUS, "touched a standing person: closest centre distance {closest}");
 }
+
+/// From the west room through the west passage into the north room, with someone standing in
+/// the passage's west half at `person`, under the given parameters: whether the agent got
+/// through, its closest centre distance to them, its closest gap to a wall, and where it ended.
+fn through_a_half_blocked_passage(person: Vec2, params: &[(&str, &str)]) -> (bool, f64, f64, Pose) {
+    let to = Vec2::new(265.0, 420.0);
+    let goal = Goal { kind: GoalKind::Point, target: Some(to) };
+    let mut agent = RrtMpc::init(config(11, goal, params)).expect("init");
+    let map = three_rooms();
+    let others = [standing(4, person.x, person.y)];
+    let mut pose = Pose { x: 262.0, y: 200.0, theta: 90.0 };
+    let (mut closest, mut wall) = (f64::INFINITY, f64::INFINITY);
+    for tick in 0..1200 {
+        let obs = Observation {
+            tick,
+            pose,
+            last_action: None,
+            goal,
+            goal_progress: 0.0,
+            others: others.to_vec(),
+            keys: vec![],
+        };
+        let (v, w) = agent.act(&obs).as_unicycle().expect("unicycle");
+        let ((dx, dy), theta) = sds_sdk::kernel::unicycle_step(pose.theta, v, w);
+        pose = Pose { x: pose.x + dx, y: pose.y + dy, theta };
+        closest = closest.min(pose.position().distance(person));
+        wall = wall.min(wall_gap(&map, pose.position()) - RADIUS);
+        if pose.position().distance(to) <= 15.0 {
+            return (true, closest, wall, pose);
+        }
+    }
+    (false, closest, wall, pose)
+}
+
+// Someone standing in the west passage (x 240..290), 4-12 px from its west end, leaves 28-36 px
+// between them and the east wall: room for the disc with the separation's 2 px from someone
+// standing, but the safety filter stepped in at 3 px from anyone, so the agent stood before the
+// passage for as long as they did (20 s here). With the filter at the separation's own gap it
+// gets through from 13 of these 15 spots (the two left: 8 px from the end, where it still waits)
+// without touching them or a wall (docs/RESULTS.md, "Seventh round").
+#[test]
+fn gets_past_someone_standing_in_a_passage() {
+    let spots: Vec<Vec2> = [244.0, 246.0, 248.0, 250.0, 252.0]
+        .iter()
+        .flat_map(|&x| [295.0, 300.0, 305.0].map(|y| Vec2::new(x, y)))
+        .collect();
+    let mut through = 0;
+    for &person in &spots {
+        let (reached, closest, wall, _) = through_a_half_blocked_passage(person, &[]);
+        through += usize::from(reached);
+        assert!(closest >= 2.0 * RADIUS, "person at {person:?}: touched them, closest centre distance {closest}");
+        assert!(wall >= 0.0, "person at {person:?}: touched a wall, gap {wall}");
+    }
+    assert!(through >= 13, "through from {through} of {} spots", spots.len());
+    let off = [("filter_margins", "false")];
+    let before = spots.iter().step_by(3).filter(|&&p| through_a_half_blocked_passage(p, &off).0).count();
+    assert_eq!(before, 0, "the filter at 3 px got through from {before} spots: the scene shows nothing");
+}
+
+/// The planner's forecast of `other` after it has been observed standing for `ticks` ticks with
+/// a visible goal, through the goal-conditioned GRU.
+fn forecast_of_someone_standing(ticks: u64, hold: &str) -> Vec<Vec2> {
+    let mut c = config(2, green(), &[("predictor", "rnn"), ("hold_standing", hold)]);
+    let model = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/weights/predictor/conditioned.safetensors"
+    ))
+    .expect("the shipped conditioned model");
+    c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+    let mut agent = RrtMpc::init(c).expect("init");
+    let mut other = standing(3, 120.0, 400.0);
+    other.ghost = false;
+    other.goal = Some(GoalKind::Socialize);
+    let mut last = Vec::new();
+    for tick in 0..ticks {
+        let obs = Observation {
+            tick,
+            pose: Pose { x: 100.0, y: 150.0, theta: 90.0 },
+            last_action: None,
+            goal: green(),
+            goal_progress: 0.0,
+            others: vec![other.clone()],
+            keys: vec![],
+        };
+        let action = agent.act(&obs);
+        if let Some(p) = action.debug.iter().find(|p| p.label == "prediction") {
+            last = p.points.clone();
+        }
+    }
+    last
+}
+
+// A learned forecast of someone who has stood for a second is constant velocity (standing on)
+// with `hold_standing`; without it the GRU has them drift, and the planner then keeps a
+// walker's margins from someone who will not move.
+#[test]
+fn a_learned_forecast_of_someone_standing_holds_them_still() {
+    let at = Vec2::new(120.0, 400.0);
+    let held = forecast_of_someone_standing(90, "60");
+    assert!(!held.is_empty(), "no forecast of them");
+    assert!(held.iter().all(|p| p.distance(at) < 1e-6), "held forecast moves: {held:?}");
+    let learned = forecast_of_someone_standing(90, "0");
+    let drift = learned.iter().map(|p| p.distance(at)).fold(0.0, f64::max);
+    assert!(drift > 1.0, "the GRU alone holds them still too (drift {drift} px), so this test shows nothing");
+}

@@ -182,6 +182,11 @@ impl MpcConfig {
             // 150-170 rows each passed a planning tick's fuel budget; at 300 rows the ghost rooms
             // and the reactive crowd showed no difference in time, contacts or success.
             row_budget: 300,
+            // Chosen on validation rooms (docs/RESULTS.md, "Seventh round"): the filter lets a
+            // plan pass someone standing at the separation's 2 px (less half a pixel of SCP
+            // slack) instead of 3 px; at 3 px it held the robot before a passage that someone
+            // standing in it had narrowed, for as long as they stood.
+            filter_margins: true,
             ..Self::faithful()
         }
     }

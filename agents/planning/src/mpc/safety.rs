@@ -16,6 +16,11 @@ const FILTER_TICKS: usize = 30;
 /// Predicted gap beyond contact, pixels, under which the safety filter steps in.
 const FILTER_GAP: f64 = 3.0;
 
+/// With [`MpcConfig::filter_margins`](super::MpcConfig::filter_margins), how far (px) a plan may
+/// run inside the separation's gap before the filter steps in: the SCP meets its linearised,
+/// slack-penalised half-planes only to a fraction of a pixel.
+const FILTER_TOLERANCE: f64 = 0.5;
+
 /// Displacement per tick (px) below which the closing guard counts the disc as standing: well
 /// under the core's own threshold for standing at a contact onset (0.05 px).
 const CLOSING_STANDING: f64 = 0.01;
@@ -45,7 +50,8 @@ impl Mpc {
         let slack: Vec<f64> = others
             .iter()
             .map(|o| {
-                if self.cfg.filter_margins { (FILTER_GAP - self.gap(0, self.forecast_speed(o))).max(0.0) } else { 0.0 }
+                let own = self.gap(0, self.forecast_speed(o)) - FILTER_TOLERANCE;
+                if self.cfg.filter_margins { (FILTER_GAP - own).max(0.0) } else { 0.0 }
             })
             .collect();
         for j in 0..FILTER_TICKS {
