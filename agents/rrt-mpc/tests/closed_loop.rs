@@ -138,12 +138,13 @@ fn standing(id: u32, x: f64, y: f64) -> Other {
 }
 
 /// Drives the agent from `start` towards the point `to` among `others` (who stand still) for at
-/// most `ticks`: whether it got within 15 px, the closest centre distance to any of them, and
-/// where it ended.
-fn drive_among(agent: &mut RrtMpc, start: Pose, to: Vec2, others: &[Other], ticks: u64) -> (bool, f64, Pose) {
+/// most `ticks`: whether it got within 15 px, the closest centre distance to any of them, its
+/// closest gap to a wall, and where it ended.
+fn drive_among(agent: &mut RrtMpc, start: Pose, to: Vec2, others: &[Other], ticks: u64) -> (bool, f64, f64, Pose) {
     let goal = Goal { kind: GoalKind::Point, target: Some(to) };
+    let map = three_rooms();
     let mut pose = start;
-    let mut closest = f64::INFINITY;
+    let (mut closest, mut wall) = (f64::INFINITY, f64::INFINITY);
     for tick in 0..ticks {
         let obs = Observation {
             tick,
@@ -160,11 +161,12 @@ fn drive_among(agent: &mut RrtMpc, start: Pose, to: Vec2, others: &[Other], tick
         for o in others {
             closest = closest.min(pose.position().distance(o.pose.position()));
         }
+        wall = wall.min(wall_gap(&map, pose.position()) - RADIUS);
         if pose.position().distance(to) <= 15.0 {
-            return (true, closest, pose);
+            return (true, closest, wall, pose);
         }
     }
-    (false, closest, pose)
+    (false, closest, wall, pose)
 }
 
 #[test]
@@ -173,7 +175,7 @@ fn walks_round_a_standing_agent_on_the_straight_line() {
     let goal = Goal { kind: GoalKind::Point, target: Some(to) };
     let mut agent = RrtMpc::init(config(3, goal, &[])).expect("init");
     let start = Pose { x: 80.0, y: 150.0, theta: 0.0 };
-    let (reached, closest, end) = drive_among(&mut agent, start, to, &[standing(9, 150.0, 150.0)], 900);
+    let (reached, closest, _, end) = drive_among(&mut agent, start, to, &[standing(9, 150.0, 150.0)], 900);
     assert!(reached, "did not get past the standing agent, ended at {end:?}");
     assert!(closest >= 2.0 * RADIUS, "touched the standing agent: closest centre distance {closest}");
 }
@@ -317,7 +319,7 @@ fn socialize_stops_near_someone_without_touching() {
 /// Two people standing shoulder to shoulder across the straight line, 10 px apart (too narrow
 /// to pass between), with the given `standing_speed`: whether the agent got round them, how close
 /// it came to either, and where it ended.
-fn round_a_standing_pair(standing_speed: &str) -> (bool, f64, Pose) {
+fn round_a_standing_pair(standing_speed: &str) -> (bool, f64, f64, Pose) {
     let to = Vec2::new(240.0, 150.0);
     let goal = Goal { kind: GoalKind::Point, target: Some(to) };
     let mut agent = RrtMpc::init(config(5, goal, &[("standing_speed", standing_speed)])).expect("init");
@@ -329,7 +331,7 @@ fn round_a_standing_pair(standing_speed: &str) -> (bool, f64, Pose) {
 // x = 132 for the whole 20 s: the horizon of one second sees no way round a 50 px barrier.
 #[test]
 fn replans_round_people_standing_across_the_path() {
-    let (reached, closest, end) = round_a_standing_pair("0.2");
+    let (reached, closest, _, end) = round_a_standing_pair("0.2");
     assert!(reached, "did not get round the standing pair, ended at {end:?}");
     assert!(closest >= 2.0 * RADIUS, "touched a standing person: closest centre distance {closest}");
 }
@@ -341,30 +343,8 @@ fn through_a_half_blocked_passage(person: Vec2, params: &[(&str, &str)]) -> (boo
     let to = Vec2::new(265.0, 420.0);
     let goal = Goal { kind: GoalKind::Point, target: Some(to) };
     let mut agent = RrtMpc::init(config(11, goal, params)).expect("init");
-    let map = three_rooms();
-    let others = [standing(4, person.x, person.y)];
-    let mut pose = Pose { x: 262.0, y: 200.0, theta: 90.0 };
-    let (mut closest, mut wall) = (f64::INFINITY, f64::INFINITY);
-    for tick in 0..1200 {
-        let obs = Observation {
-            tick,
-            pose,
-            last_action: None,
-            goal,
-            goal_progress: 0.0,
-            others: others.to_vec(),
-            keys: vec![],
-        };
-        let (v, w) = agent.act(&obs).as_unicycle().expect("unicycle");
-        let ((dx, dy), theta) = sds_sdk::kernel::unicycle_step(pose.theta, v, w);
-        pose = Pose { x: pose.x + dx, y: pose.y + dy, theta };
-        closest = closest.min(pose.position().distance(person));
-        wall = wall.min(wall_gap(&map, pose.position()) - RADIUS);
-        if pose.position().distance(to) <= 15.0 {
-            return (true, closest, wall, pose);
-        }
-    }
-    (false, closest, wall, pose)
+    let start = Pose { x: 262.0, y: 200.0, theta: 90.0 };
+    drive_among(&mut agent, start, to, &[standing(4, person.x, person.y)], 1200)
 }
 
 // Someone standing in the west passage (x 240..290), 4-12 px from its west end, leaves 28-36 px

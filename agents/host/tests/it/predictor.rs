@@ -13,6 +13,8 @@ use sds_host::{Host, HostConfig, Limits};
 use sds_planning::{History, P2, Predictor, Seen, State};
 use sds_predictor::{FeatureConfig, GoalScope, ModelSet, PredictorModel, RnnPredictor};
 
+// `hold_standing = 0`: the planner's held forecast for someone standing is its own, not the
+// network's, so it is off for the comparison.
 const SCENARIO: &str = r#"
 name = "rnn_agreement"
 map = "three_rooms"
@@ -23,7 +25,7 @@ end_on_collision = false
 [[agents]]
 name = "robot"
 kind = "rrt-mpc"
-params = { predictor = "rnn" }
+params = { predictor = "rnn", hold_standing = "0" }
 act_fuel = 2_000_000_000
 goal = "green-gem"
 spawn = { at = [100, 150], heading = 90 }
