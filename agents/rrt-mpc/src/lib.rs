@@ -32,9 +32,7 @@
 //! own gap from someone standing, less half a pixel, instead of 3 px from everyone);
 //! `hold_standing` (ticks, 60: with `rnn` and the social preset, someone observed moving slower
 //! than `standing_speed` over that many ticks is forecast at constant velocity, i.e. standing
-//! on, instead of by the network; 0 never); `squeeze` (`false`; tried in the seventh round: when
-//! no global path keeps its gaps round the people standing on it, route past the first of them
-//! through a small visibility graph of points 3.5 px beyond contact);
+//! on, instead of by the network; 0 never);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -66,11 +64,6 @@ const STANDING_RANGE: f64 = 250.0;
 const BLOCK_LOOKAHEAD: f64 = 150.0;
 /// Gap (px beyond contact) the global plan keeps from a standing neighbour.
 const STANDING_GAP: f64 = 3.0;
-/// Gap (px beyond contact) a path squeezed past someone standing keeps from the walls: the
-/// MPC's wall margin and a half pixel.
-const SQUEEZE_WALL: f64 = 2.5;
-/// Points round a standing person that a squeezed path may pass through.
-const SQUEEZE_POINTS: usize = 24;
 
 /// The RRT* + MPC agent's state for one episode.
 pub struct RrtMpc {
@@ -106,9 +99,6 @@ pub struct RrtMpc {
     /// Observed ticks over which a neighbour who moved slower than `standing_speed` is taken to
     /// go on standing: a learned forecast of them is replaced by constant velocity; 0 never is.
     hold_standing: usize,
-    /// When no global path keeps [`STANDING_GAP`] round the people standing on the path, shift
-    /// the path past the first of them through a gap the local planner can still pass.
-    squeeze: bool,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -304,96 +294,10 @@ impl RrtMpc {
                     None if self.pending_round_people && self.path.is_empty() => {
                         self.start_plan(tick, me, target, &[]);
                     }
-                    None if self.pending_round_people && self.squeeze => {
-                        self.squeeze_past(me, standing);
-                    }
                     None => {}
                 }
             }
         }
-    }
-
-    /// Routes the path past the first person standing on its next [`BLOCK_LOOKAHEAD`] px through
-    /// a point [`STANDING_GAP`] (and a half pixel) beyond contact with them that keeps
-    /// [`SQUEEZE_WALL`] from the walls, the one that makes the detour shortest: the global plan's
-    /// wall clearance (`clearance`, 5 px) and its squares round people close gaps that the MPC's
-    /// 2 px margins still pass, such as a passage half filled by someone who stands in it, where
-    /// the robot would otherwise wait for as long as they stand. Returns whether the path changed.
-    fn squeeze_past(&mut self, me: P2, standing: &[(P2, f64)]) -> bool {
-        let keep = |r: f64| self.radius + r + STANDING_GAP;
-        let mut travelled = 0.0;
-        let mut found = None;
-        for i in self.cursor..self.path.len().saturating_sub(1) {
-            let (a, b) = (if i == self.cursor { me } else { self.path[i] }, self.path[i + 1]);
-            let blocking = standing
-                .iter()
-                .filter(|&&(c, r)| segment_distance(c, a, b) < keep(r))
-                .min_by(|x, y| x.0.distance(a).total_cmp(&y.0.distance(a)));
-            if let Some(&person) = blocking {
-                found = Some((i, person));
-                break;
-            }
-            travelled += a.distance(b);
-            if travelled > BLOCK_LOOKAHEAD {
-                break;
-            }
-        }
-        let Some((i, (c, r))) = found else { return false };
-        // Rejoin the path at its first waypoint clear of them (an earlier squeeze's point is not).
-        let mut k = i + 1;
-        while k + 1 < self.path.len() && self.path[k].distance(c) < keep(r) + 0.5 {
-            k += 1;
-        }
-        let b = self.path[k];
-        let tight = Obstacles::new(self.map.width, self.map.height, self.map.walls.clone(), self.radius + SQUEEZE_WALL);
-        // No leg may pass nearer anyone standing than the global plan keeps, nor nearer than now.
-        let clear = |x: P2, y: P2| {
-            standing.iter().all(|&(q, rq)| segment_distance(q, x, y) >= keep(rq).min(q.distance(x) - 0.5))
-        };
-        // A small visibility graph: here, the rejoining waypoint and points round the person.
-        let mut nodes = vec![me, b];
-        nodes.extend(
-            (0..SQUEEZE_POINTS)
-                .map(|n| {
-                    let t = n as f64 * std::f64::consts::TAU / SQUEEZE_POINTS as f64;
-                    c + P2::new(t.cos(), t.sin()) * (keep(r) + 0.5)
-                })
-                .filter(|&p| self.map.nearest_wall(p).0 >= self.radius + SQUEEZE_WALL),
-        );
-        let edge = |x: usize, y: usize| tight.segment_free(nodes[x], nodes[y]) && clear(nodes[x], nodes[y]);
-        // Dijkstra from `me` (node 0) to `b` (node 1) over at most 26 nodes.
-        let mut dist = vec![f64::INFINITY; nodes.len()];
-        let mut prev = vec![usize::MAX; nodes.len()];
-        let mut done = vec![false; nodes.len()];
-        dist[0] = 0.0;
-        while let Some(u) =
-            (0..nodes.len()).filter(|&u| !done[u] && dist[u].is_finite()).min_by(|&x, &y| dist[x].total_cmp(&dist[y]))
-        {
-            done[u] = true;
-            if u == 1 {
-                break;
-            }
-            for v in 0..nodes.len() {
-                let d = dist[u] + nodes[u].distance(nodes[v]);
-                if !done[v] && d < dist[v] && edge(u, v) {
-                    dist[v] = d;
-                    prev[v] = u;
-                }
-            }
-        }
-        if !dist[1].is_finite() {
-            return false;
-        }
-        let mut via = Vec::new();
-        let mut at = prev[1];
-        while at != 0 {
-            via.push(nodes[at]);
-            at = prev[at];
-        }
-        via.push(me);
-        via.reverse();
-        self.path.splice(self.cursor..k, via);
-        true
     }
 
     /// Whether a standing neighbour is within reach of the path's next [`BLOCK_LOOKAHEAD`] px.
@@ -532,9 +436,6 @@ fn shift_reference(
     // The agent's radius plus the gap to keep beyond contact.
     radius: f64,
     step: usize,
-    // With the map and a wall gap, a point is not moved nearer a wall than that (a path
-    // squeezed past someone standing already keeps its gap from them).
-    walls: Option<(&Obstacles, f64)>,
 ) -> Vec<P2> {
     let mut prev = me;
     for (i, r) in reference.iter_mut().enumerate() {
@@ -557,11 +458,7 @@ fn shift_reference(
             // Keep the point's progress along the path; move it just clear of the neighbour.
             let ahead = off.dot(dir);
             let lateral = (need * need - ahead * ahead).max(0.0).sqrt();
-            let moved = a + dir * ahead + left * (sign * lateral);
-            if walls.is_some_and(|(map, gap)| map.nearest_wall(moved).0 < gap) {
-                continue;
-            }
-            *r = moved;
+            *r = a + dir * ahead + left * (sign * lateral);
         }
     }
     reference
@@ -590,7 +487,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 39] = [
+pub const PARAMETERS: [&str; 38] = [
     "clearance",
     "closing_escape",
     "closing_gap",
@@ -618,7 +515,6 @@ pub const PARAMETERS: [&str; 39] = [
     "safety_filter",
     "slack_weight",
     "sqp",
-    "squeeze",
     "standing_margin",
     "standing_speed",
     "step",
@@ -683,7 +579,6 @@ impl Agent for RrtMpc {
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
             hold_standing: count(&config, "hold_standing", 60, 0)?,
-            squeeze: param(&config, "squeeze", false)?,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -751,8 +646,7 @@ impl Agent for RrtMpc {
         let spacing = 2.0 * step as f64;
         let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
         let reference = if cfg.separation.is_some() && self.reference_gap > 0.0 {
-            let walls = self.squeeze.then_some((&self.map, self.radius + SQUEEZE_WALL));
-            shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step, walls)
+            shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
         } else {
             reference
         };

@@ -394,7 +394,7 @@ fn forecast_of_someone_standing(ticks: u64, hold: &str) -> Vec<Vec2> {
             last_action: None,
             goal: green(),
             goal_progress: 0.0,
-            others: vec![other.clone()],
+            others: vec![other],
             keys: vec![],
         };
         let action = agent.act(&obs);
