@@ -32,7 +32,7 @@
 //! own gap from someone standing, less half a pixel, instead of 3 px from everyone);
 //! `hold_standing` (ticks, 60: with `rnn` and the social preset, someone observed moving slower
 //! than `standing_speed` over that many ticks is forecast at constant velocity, i.e. standing
-//! on, instead of by the network; 0 never);
+//! on, instead of by the network; 0 never; at most 600, and the history reaches that far back);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -128,6 +128,9 @@ fn count(config: &Config, key: &str, default: usize, min: usize) -> Result<usize
     }
     Ok(x)
 }
+
+/// Longest `hold_standing` window, ticks (10 s): the history keeps that many states per neighbour.
+const LONGEST_HOLD: usize = 600;
 
 /// Longest horizon the constant-velocity and oracle forecasts serve, ticks (5 s).
 const LONGEST_HORIZON: usize = 300;
@@ -553,6 +556,16 @@ impl Agent for RrtMpc {
             .filter(|p| map.point_free(*p))
             .collect();
         let horizon_ticks = mpc_cfg.horizon * mpc_cfg.step;
+        let hold_standing = count(&config, "hold_standing", 60, 0)?;
+        if hold_standing > LONGEST_HOLD {
+            return Err(format!(
+                "parameter `hold_standing`: {hold_standing} ticks must be at most {LONGEST_HOLD} (10 s of history per neighbour)"
+            ));
+        }
+        // The hold compares a neighbour's position `hold_standing` ticks ago with now, so where it
+        // acts the history must reach that far back, or nobody would ever be held.
+        let holds = mpc_cfg.separation.is_some() && predictor.name() == "rnn";
+        let held_back = if holds { hold_standing + 1 } else { 0 };
         let mut agent = RrtMpc {
             radius: config.radius,
             rules: config.rules,
@@ -562,7 +575,7 @@ impl Agent for RrtMpc {
             rrt_per_tick: count(&config, "rrt_per_tick", 300, 1)?,
             mpc: Mpc::new(mpc_cfg),
             predictor,
-            history: History::new(horizon_ticks.clamp(8, 64).max(history_ticks)),
+            history: History::new(horizon_ticks.clamp(8, 64).max(history_ticks).max(held_back)),
             seed: config.seed,
             replans: 0,
             goal: None,
@@ -578,7 +591,7 @@ impl Agent for RrtMpc {
             spots,
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
-            hold_standing: count(&config, "hold_standing", 60, 0)?,
+            hold_standing,
         };
         agent.goal = Some(config.goal);
         Ok(agent)

@@ -230,6 +230,11 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("margin", "-2", "parameter `margin`: -2 must be a finite number at least 0"),
         ("wall_stride", "0", "parameter `wall_stride`: 0 must be at least 1"),
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
+        (
+            "hold_standing",
+            "601",
+            "parameter `hold_standing`: 601 ticks must be at most 600 (10 s of history per neighbour)",
+        ),
     ] {
         let err = RrtMpc::init(config(0, green(), &[(key, value)])).err();
         assert_eq!(err.as_deref(), Some(says), "{key} = {value}");
@@ -414,6 +419,10 @@ fn a_learned_forecast_of_someone_standing_holds_them_still() {
     let held = forecast_of_someone_standing(90, "60");
     assert!(!held.is_empty(), "no forecast of them");
     assert!(held.iter().all(|p| p.distance(at) < 1e-6), "held forecast moves: {held:?}");
+    // A window longer than the GRU's own history (61 ticks) still holds: the planner keeps as much
+    // history as the hold looks back.
+    let long = forecast_of_someone_standing(400, "300");
+    assert!(!long.is_empty() && long.iter().all(|p| p.distance(at) < 1e-6), "a 300-tick hold never held: {long:?}");
     let learned = forecast_of_someone_standing(90, "0");
     let drift = learned.iter().map(|p| p.distance(at)).fold(0.0, f64::max);
     assert!(drift > 1.0, "the GRU alone holds them still too (drift {drift} px), so this test shows nothing");

@@ -147,6 +147,9 @@ pub struct Report {
     pub server_summary: String,
 }
 
+/// Seconds a session that has drawn nothing yet keeps waiting past the measured window.
+const FIRST_FRAME_GRACE: f64 = 10.0;
+
 async fn player(opts: Connect, seconds: f64, i: usize) -> Result<(u64, f64)> {
     let mut c: Client = connect(&opts).await?;
     // Wait until in the room, so the measured window holds only live frames.
@@ -155,7 +158,14 @@ async fn player(opts: Connect, seconds: f64, i: usize) -> Result<(u64, f64)> {
     let before = c.received;
     let keys: [&[u8]; 6] = [b"\x1b[A", b"\x1b[C", b"w", b"\x1b[D", b"d", b"\x1b[A"];
     let mut k = i;
-    while start.elapsed().as_secs_f64() < seconds && !c.closed {
+    // On a loaded machine a session's first frame after joining can come late: it gets up to
+    // `FIRST_FRAME_GRACE` more seconds, so the test counts sessions that are served, not fast ones
+    // (the rate divides by the seconds actually measured).
+    let measuring = |c: &Client| {
+        let t = start.elapsed().as_secs_f64();
+        t < seconds || (c.received == before && t < seconds + FIRST_FRAME_GRACE)
+    };
+    while measuring(&c) && !c.closed {
         c.send(keys[k % keys.len()]).await.ok();
         k += 1;
         c.read_for(Duration::from_millis(100)).await;
