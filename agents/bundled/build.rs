@@ -80,6 +80,11 @@ fn main() {
     scrub(&mut cmd);
     // Guests are small and shipped inside the binary: no debug info.
     cmd.env("CARGO_PROFILE_RELEASE_DEBUG", "false").env("CARGO_PROFILE_RELEASE_STRIP", "debuginfo");
+    // Whole-program optimisation: a guest is one small component, so fat LTO with one codegen
+    // unit costs seconds to build and makes rrt-mpc's tick about 15% faster (docs/BENCHMARKS.md).
+    // It changes the instructions, so fuel counts move, but not the floating-point results: Rust
+    // neither reassociates nor contracts them.
+    cmd.env("CARGO_PROFILE_RELEASE_LTO", "fat").env("CARGO_PROFILE_RELEASE_CODEGEN_UNITS", "1");
     // 128-bit SIMD (wasmtime enables it by default; relaxed SIMD stays off): the network and
     // planner kernels keep fixed lane-wise summation orders, so the bits do not change, only the
     // speed (about 3x on the GRU's dot products).
