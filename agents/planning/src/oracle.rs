@@ -147,7 +147,14 @@ mod tests {
     }
 
     fn seen(tick: u64, x: f64, y: f64) -> Seen {
-        Seen { tick, state: State { x, y, theta: 0.0 }, last_action: Some((2.0, 0.0)), radius: 10.0, goal: None }
+        Seen {
+            tick,
+            state: State { x, y, theta: 0.0 },
+            last_action: Some((2.0, 0.0)),
+            radius: 10.0,
+            goal: None,
+            ghost: true,
+        }
     }
 
     #[test]

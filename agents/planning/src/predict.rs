@@ -17,6 +17,8 @@ pub struct Seen {
     pub radius: f64,
     /// The agent's social goal, where the observation reveals it.
     pub goal: Option<GoalKind>,
+    /// A ghost: the replay of an earlier run, which never saw this run's live agents.
+    pub ghost: bool,
 }
 
 /// The goal vocabulary, shared with the simulator; a predictor conditions on the five social
@@ -180,7 +182,7 @@ mod tests {
     use super::*;
 
     fn seen(tick: u64, x: f64, y: f64, theta: f64, last_action: Option<(f64, f64)>) -> Seen {
-        Seen { tick, state: State { x, y, theta }, last_action, radius: 10.0, goal: None }
+        Seen { tick, state: State { x, y, theta }, last_action, radius: 10.0, goal: None, ghost: false }
     }
 
     fn check_prediction(track: Vec<Seen>, expected_action: (f64, f64), expected_end: P2) {

@@ -22,6 +22,7 @@ fn main() {
                 last_action: Some((1.0, 0.5)),
                 radius: 10.0,
                 goal,
+                ghost: false,
             }
         };
         h.observe_self(Seen { goal: None, ..s(99) });

@@ -16,6 +16,10 @@
 //! per tick, 0.7-0.9 ms natively) instead of arriving all at once; new agents are predicted at
 //! once. In between, the cached actions are shifted by the ticks elapsed (holding the last one)
 //! and rolled out again from the newest observed pose, so positions never lag the observation.
+//!
+//! A ghost replays a run that never saw this one's live agents, so with [`RnnPredictor::blind_ghosts`]
+//! a ghost's window holds only other ghosts as neighbours: the network, which learnt that people
+//! make way for whoever is near, would otherwise forecast a ghost stepping round the robot.
 
 use sds_planning::predict::{ConstantVelocity, History, Prediction, Predictor, rollout};
 use sds_planning::{GoalKind, Seen};
@@ -145,6 +149,7 @@ pub struct RnnPredictor {
     models: ModelSet,
     refresh: u64,
     cache: Vec<Cached>,
+    blind_ghosts: bool,
     /// Forward passes run so far (one per model per tick that needed one), for tests and benchmarks.
     pub forward_passes: u64,
 }
@@ -159,7 +164,14 @@ impl RnnPredictor {
 
     /// A predictor that re-runs the network for an agent every `refresh` ticks (1 = every tick).
     pub fn with_refresh(models: ModelSet, refresh: usize) -> Self {
-        Self { models, refresh: refresh.max(1) as u64, cache: Vec::new(), forward_passes: 0 }
+        Self { models, refresh: refresh.max(1) as u64, cache: Vec::new(), blind_ghosts: false, forward_passes: 0 }
+    }
+
+    /// Whether a ghost's window leaves out the live agents (the observer included), whom its
+    /// recording never saw; off by default.
+    pub fn blind_ghosts(mut self, on: bool) -> Self {
+        self.blind_ghosts = on;
+        self
     }
 
     /// The models in use.
@@ -202,6 +214,13 @@ impl Predictor for RnnPredictor {
             .map(|(id, t)| (*id, track_from_seen(t)))
             .chain((!history.me().is_empty()).then(|| (SELF_ID, track_from_seen(history.me()))))
             .collect();
+        // The observer itself is live; `tracks` ends with it when it has been seen.
+        let ghost: Vec<bool> = current
+            .iter()
+            .map(|(_, t)| t.last().is_some_and(|s| s.ghost))
+            .chain(std::iter::repeat(false))
+            .take(tracks.len())
+            .collect();
         // Which agents the network serves, and which of them need a fresh forward pass.
         let mut batches: [Vec<usize>; ANY_SLOT + 1] = Default::default();
         let mut served = Vec::new();
@@ -218,10 +237,12 @@ impl Predictor for RnnPredictor {
             let mut windows = Vec::with_capacity(members.len() * cfg.window_len());
             for &i in members {
                 let (id, target) = (&tracks[i].0, &tracks[i].1);
+                let only_ghosts = self.blind_ghosts && ghost[i];
                 let others: Vec<Neighbour<'_>> = tracks
                     .iter()
-                    .filter(|(o, _)| o != id)
-                    .map(|(o, p)| Neighbour { id: *o, points: p.as_slice() })
+                    .zip(&ghost)
+                    .filter(|((o, _), g)| o != id && (**g || !only_ghosts))
+                    .map(|((o, p), _)| Neighbour { id: *o, points: p.as_slice() })
                     .collect();
                 let goal = current[i].1.last().and_then(|s| s.goal);
                 window(cfg, tick, target, &others, goal, &mut windows);

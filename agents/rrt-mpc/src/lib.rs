@@ -33,6 +33,8 @@
 //! `hold_standing` (ticks, 60: with `rnn` and the social preset, someone observed moving slower
 //! than `standing_speed` over that many ticks is forecast at constant velocity, i.e. standing
 //! on, instead of by the network; 0 never; at most 600, and the history reaches that far back);
+//! `blind_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the other ghosts as
+//! neighbours, since its recording never saw this run's live agents, the robot included);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -380,7 +382,8 @@ impl RrtMpc {
                 _ => None,
             };
             let state = State { x: o.pose.x, y: o.pose.y, theta: o.pose.theta };
-            (o.id, Seen { tick: obs.tick, state, last_action, radius: o.radius, goal: o.goal.and_then(social_goal) })
+            let goal = o.goal.and_then(social_goal);
+            (o.id, Seen { tick: obs.tick, state, last_action, radius: o.radius, goal, ghost: o.ghost })
         });
         self.history.observe(obs.tick, seen);
         let last_action = match obs.last_action {
@@ -389,7 +392,7 @@ impl RrtMpc {
         };
         let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
         let goal = social_goal(obs.goal.kind);
-        self.history.observe_self(Seen { tick: obs.tick, state, last_action, radius: self.radius, goal });
+        self.history.observe_self(Seen { tick: obs.tick, state, last_action, radius: self.radius, goal, ghost: false });
     }
 }
 
@@ -398,6 +401,9 @@ impl RrtMpc {
 /// predictor needs and how many ticks ahead it forecasts.
 fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, usize), String> {
     let name = config.param("predictor").unwrap_or("cv");
+    // Read whatever the predictor, so a bad value is an error even where it would not act. Off by
+    // default: on validation rooms it changed nothing beyond noise (docs/RESULTS.md, "Eighth round").
+    let blind: bool = param(config, "blind_ghosts", false)?;
     if name == "oracle" {
         let asset = config.assets.iter().find(|a| a.name == "oracle-ghosts").ok_or(
             "predictor `oracle` needs the ghosts' recordings, which the host attaches only to agents \
@@ -426,7 +432,7 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
     // Each agent passes through the network every `rnn_refresh` ticks, staggered by id; in between
     // its cached forecast is shifted and rolled out from its newest pose. 12 ticks is one MPC step.
     let refresh = count(config, "rnn_refresh", 12, 1)?;
-    Ok((Box::new(RnnPredictor::with_refresh(models, refresh)), ticks, forecast))
+    Ok((Box::new(RnnPredictor::with_refresh(models, refresh).blind_ghosts(blind)), ticks, forecast))
 }
 
 /// Moves each reference point that a predicted neighbour will occupy at that step sideways off
@@ -490,7 +496,8 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 38] = [
+pub const PARAMETERS: [&str; 39] = [
+    "blind_ghosts",
     "clearance",
     "closing_escape",
     "closing_gap",

@@ -184,7 +184,7 @@ fn walks_round_a_standing_agent_on_the_straight_line() {
 fn an_unknown_parameter_refuses_to_play_naming_it() {
     let err = RrtMpc::init(config(0, green(), &[("wall_strid", "3")])).err().unwrap_or_default();
     assert!(
-        err.starts_with("params.wall_strid: unknown parameter (known: clearance, closing_escape, closing_gap,"),
+        err.starts_with("params.wall_strid: unknown parameter (known: blind_ghosts, clearance, closing_escape,"),
         "{err}"
     );
 }
@@ -230,6 +230,7 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("margin", "-2", "parameter `margin`: -2 must be a finite number at least 0"),
         ("wall_stride", "0", "parameter `wall_stride`: 0 must be at least 1"),
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
+        ("blind_ghosts", "maybe", "parameter `blind_ghosts`: cannot parse `maybe`"),
         (
             "hold_standing",
             "601",

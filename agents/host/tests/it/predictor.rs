@@ -72,12 +72,19 @@ fn observe(history: &mut History, obs: &Observation, radius: f64) {
     let seen = obs.others.iter().map(|o| {
         let state = State { x: o.pose.x, y: o.pose.y, theta: o.pose.theta };
         let goal = o.goal.and_then(social);
-        (o.id, Seen { tick: obs.tick, state, last_action: unicycle(o.last_action), radius: o.radius, goal })
+        let ghost = o.ghost;
+        (o.id, Seen { tick: obs.tick, state, last_action: unicycle(o.last_action), radius: o.radius, goal, ghost })
     });
     history.observe(obs.tick, seen);
     let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
-    let me =
-        Seen { tick: obs.tick, state, last_action: unicycle(obs.last_action), radius, goal: social(obs.goal.kind) };
+    let me = Seen {
+        tick: obs.tick,
+        state,
+        last_action: unicycle(obs.last_action),
+        radius,
+        goal: social(obs.goal.kind),
+        ghost: false,
+    };
     history.observe_self(me);
 }
 

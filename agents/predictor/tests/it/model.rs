@@ -87,7 +87,14 @@ fn bad_files_are_refused_with_what_is_wrong() {
 }
 
 fn seen(tick: u64, x: f64, goal: Option<GoalKind>) -> Seen {
-    Seen { tick, state: State { x, y: 100.0, theta: 0.0 }, last_action: Some((1.0, 0.0)), radius: 10.0, goal }
+    Seen {
+        tick,
+        state: State { x, y: 100.0, theta: 0.0 },
+        last_action: Some((1.0, 0.0)),
+        radius: 10.0,
+        goal,
+        ghost: false,
+    }
 }
 
 /// Three agents walking for 40 ticks: one gem seeker, one with an unknown goal, one with no model.
@@ -206,4 +213,36 @@ fn a_residual_model_adds_the_baseline_action() {
     let mut b = vec![(0.5, 0.1)];
     plain.add_baselines(&mut b, &[vec![(1.0, 1.0)]]);
     assert_eq!(b, vec![(0.5, 0.1)], "a model that is not residual is left alone");
+}
+
+/// A ghost (1) and a live agent (2), both seeking the green gem, a ghost (3) beside them, and the
+/// observer standing at `me`.
+fn mixed_history(me: f64) -> History {
+    let mut h = History::new(60);
+    for t in 0..40u64 {
+        let x = t as f64;
+        h.observe_self(Seen { state: State { x: me, y: 110.0, theta: 0.0 }, ..seen(t, 0.0, None) });
+        h.observe(
+            t,
+            [
+                (1, Seen { ghost: true, ..seen(t, 100.0 + x, Some(GoalKind::GreenGem)) }),
+                (2, seen(t, 200.0 + x, Some(GoalKind::GreenGem))),
+                (3, Seen { ghost: true, ..seen(t, 60.0 + x, Some(GoalKind::RedGem)) }),
+            ],
+        );
+    }
+    h
+}
+
+// A ghost's recording never saw the live agents of this run: with `blind_ghosts` its forecast is
+// the same wherever the observer stands, while a live agent's still depends on it.
+#[test]
+fn a_blind_ghost_is_forecast_without_the_live_agents() {
+    let set = || ModelSet::from_blobs(&[model(GoalKind::GreenGem, 5).to_bytes()]).unwrap();
+    let forecast = |blind: bool, me: f64| RnnPredictor::new(set()).blind_ghosts(blind).predict(&mixed_history(me), 60);
+    let (near, far) = (forecast(true, 150.0), forecast(true, 500.0));
+    assert_eq!(near[0], far[0], "the blind ghost's forecast moved with the observer");
+    assert_ne!(near[1], far[1], "the live agent's forecast ignores the observer");
+    let (near, far) = (forecast(false, 150.0), forecast(false, 500.0));
+    assert_ne!(near[0], far[0], "without the option the ghost's window holds the observer, so this test shows nothing");
 }
