@@ -81,7 +81,7 @@ fn main() {
     // Guests are small and shipped inside the binary: no debug info.
     cmd.env("CARGO_PROFILE_RELEASE_DEBUG", "false").env("CARGO_PROFILE_RELEASE_STRIP", "debuginfo");
     // Whole-program optimisation: a guest is one small component, so fat LTO with one codegen
-    // unit costs seconds to build and makes rrt-mpc's tick about 15% faster (docs/BENCHMARKS.md).
+    // unit costs little build time and makes rrt-mpc's tick about 15% faster (docs/BENCHMARKS.md).
     // It changes the instructions, so fuel counts move, but not the floating-point results: Rust
     // neither reassociates nor contracts them.
     cmd.env("CARGO_PROFILE_RELEASE_LTO", "fat").env("CARGO_PROFILE_RELEASE_CODEGEN_UNITS", "1");
