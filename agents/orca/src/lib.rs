@@ -12,7 +12,8 @@
 //! `time_horizon` (ticks, default 120), `obstacle_horizon` (ticks, default 30), `neighbour_distance`
 //! (px, default 150), `max_neighbours` (default 10), `margin` (px added to everyone's radius,
 //! default 0.5), `responsibility` (share of avoidance taken against live agents, default 0.5;
-//! ghosts never react, so against them it is always 1).
+//! ghosts never react, so against them it is always 1), `give_way` (`true` or `false`, default
+//! `true`: wait at a single-file door for whoever is coming through, `sds_walker::door`).
 
 use std::borrow::Cow;
 
@@ -22,8 +23,16 @@ use sds_walker::scene::own_velocity;
 use sds_walker::{P2, Params, SetupError, Tracker, Walker, neighbours};
 
 /// The parameter keys the agent accepts.
-pub const PARAMS: [&str; 7] =
-    ["speed", "time_horizon", "obstacle_horizon", "neighbour_distance", "max_neighbours", "margin", "responsibility"];
+pub const PARAMS: [&str; 8] = [
+    "speed",
+    "time_horizon",
+    "obstacle_horizon",
+    "neighbour_distance",
+    "max_neighbours",
+    "margin",
+    "responsibility",
+    "give_way",
+];
 
 /// ORCA's settings in simulator units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,7 +85,7 @@ impl Orca {
     pub fn new(config: &Config) -> Result<Self, SetupError> {
         let params = Params::new(&config.params, &PARAMS)?;
         let cfg = OrcaConfig::from_params(&params)?;
-        let walker = Walker::new(config, cfg.speed, sds_walker::ROUTE_MARGIN)?;
+        let walker = Walker::new(config, cfg.speed, sds_walker::ROUTE_MARGIN, params.flag("give_way", true)?)?;
         let (w, h) = (config.map.width as f32, config.map.height as f32);
         // dodgy_2d keeps agents out of counter-clockwise loops and inside clockwise ones.
         let mut obstacles: Vec<Cow<'static, Obstacle>> = config

@@ -14,7 +14,7 @@ fn every_room_reaches_every_gem_through_the_passages() {
 #[test]
 fn bad_goals_and_params_are_init_errors_naming_the_field() {
     checks::bad_goals_and_params_are_init_errors::<Orca>(
-        "speed, time_horizon, obstacle_horizon, neighbour_distance, max_neighbours, margin, responsibility",
+        "speed, time_horizon, obstacle_horizon, neighbour_distance, max_neighbours, margin, responsibility, give_way",
     );
 }
 
@@ -34,5 +34,19 @@ proptest! {
         let r = checks::crowd::<Orca>(seed, n);
         prop_assert!(r.actions_ok);
         prop_assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+    }
+}
+
+/// Counterflow through a 50 px passage, one to three walkers from each side, 20 draws of spots and
+/// headings each: giving way at the door, everyone arrives within 20 s and keeps off the walls
+/// (without it, 3 of the 20 three-a-side draws froze for the whole 30 s when this was written).
+#[test]
+fn counterflow_through_a_door_never_jams() {
+    for per_side in 1..=3 {
+        for seed in 0..20 {
+            let r = checks::door_counterflow::<Orca>(seed, per_side, true, 1200);
+            assert!(r.arrived.iter().all(Option::is_some), "{per_side} a side, seed {seed}: {:?}", r.arrived);
+            assert!(r.min_wall_gap >= 0.0, "{per_side} a side, seed {seed}: wall gap {}", r.min_wall_gap);
+        }
     }
 }

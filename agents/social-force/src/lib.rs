@@ -20,7 +20,8 @@
 //! `1.3 v0` and realised by the unicycle tracker. Parameters, in physical units (docs/DESIGN.md):
 //! `speed` (v0, px/tick, default 1.12 = 1.34 m/s), `tau` (s, 0.5), `a` (A/m, m/s^2, 25),
 //! `b` (B, m, 0.08), `k` (k/m, 1/s^2, 1500), `lambda` (0.5), `noise` (m/s^2, 0.1), `bias` (0.3, the
-//! sideways share of the push from someone ahead), `margin` (px added to r_ij, 2).
+//! sideways share of the push from someone ahead), `margin` (px added to r_ij, 2), `give_way`
+//! (default `true`: wait at a single-file door for whoever is coming through, `sds_walker::door`).
 
 use sds_sdk::kernel::SplitMix64;
 use sds_sdk::{Action, Agent, AgentInfo, Config, Observation};
@@ -34,7 +35,7 @@ pub const PX_PER_M: f64 = 50.0;
 pub const TICKS_PER_S: f64 = 60.0;
 
 /// The parameter keys the agent accepts.
-pub const PARAMS: [&str; 9] = ["speed", "tau", "a", "b", "k", "lambda", "noise", "bias", "margin"];
+pub const PARAMS: [&str; 10] = ["speed", "tau", "a", "b", "k", "lambda", "noise", "bias", "margin", "give_way"];
 
 /// Route clearance beyond the radius, px.
 const SF_ROUTE_MARGIN: f64 = 8.0;
@@ -106,7 +107,7 @@ impl SocialForce {
         let cfg = ForceConfig::from_params(&params)?;
         // Corners hugged at 3 px would sit where the wall force (25 e^{-3/4} m/s^2) is four times
         // the driving force, and the walker would bounce off its own route; at 8 px they balance.
-        let walker = Walker::new(config, cfg.speed, SF_ROUTE_MARGIN)?;
+        let walker = Walker::new(config, cfg.speed, SF_ROUTE_MARGIN, params.flag("give_way", true)?)?;
         Ok(Self {
             walker,
             cfg,

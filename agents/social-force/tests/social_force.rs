@@ -13,7 +13,9 @@ fn every_room_reaches_every_gem_through_the_passages() {
 
 #[test]
 fn bad_goals_and_params_are_init_errors_naming_the_field() {
-    checks::bad_goals_and_params_are_init_errors::<SocialForce>("speed, tau, a, b, k, lambda, noise, bias, margin");
+    checks::bad_goals_and_params_are_init_errors::<SocialForce>(
+        "speed, tau, a, b, k, lambda, noise, bias, margin, give_way",
+    );
 }
 
 /// The case CI once found, slow and slightly offset: neither walker arrived. Both now arrive at
@@ -49,4 +51,32 @@ proptest! {
         prop_assert!(r.actions_ok);
         prop_assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
     }
+}
+
+/// Counterflow through a 50 px passage, one to three walkers from each side, 20 draws of spots and
+/// headings each: giving way at the door, everyone arrives within 30 s without touching anyone.
+#[test]
+fn counterflow_through_a_door_never_jams() {
+    for per_side in 1..=3 {
+        for seed in 0..20 {
+            let r = checks::door_counterflow::<SocialForce>(seed, per_side, true, 1800);
+            assert!(r.arrived.iter().all(Option::is_some), "{per_side} a side, seed {seed}: {:?}", r.arrived);
+            assert!(r.min_pair >= 20.0, "{per_side} a side, seed {seed}: closest approach {}", r.min_pair);
+            assert!(r.min_wall_gap >= 0.0, "{per_side} a side, seed {seed}: wall gap {}", r.min_wall_gap);
+        }
+    }
+}
+
+/// The same scenes without giving way: the circular forces of two people face to face in the
+/// passage balance and hold them there, so most three-a-side draws never finish (17 of 20 when
+/// this was written). This is what `give_way` is for.
+#[test]
+fn without_giving_way_the_door_jams() {
+    let jammed = (0..20)
+        .filter(|&seed| {
+            let r = checks::door_counterflow::<SocialForce>(seed, 3, false, 1800);
+            r.arrived.iter().any(Option::is_none)
+        })
+        .count();
+    assert!(jammed >= 10, "only {jammed} of 20 jammed");
 }

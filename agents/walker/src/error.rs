@@ -11,6 +11,14 @@ pub enum SetupError {
         /// Its text.
         value: String,
     },
+    /// A switch that is neither `true` nor `false`.
+    #[error("params.{key}: {value:?} is not true or false")]
+    NotAFlag {
+        /// The parameter's key.
+        key: String,
+        /// Its text.
+        value: String,
+    },
     /// A number outside the range the model accepts.
     #[error("params.{key}: {value} is outside [{min}, {max}]")]
     OutOfRange {

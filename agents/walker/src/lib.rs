@@ -6,6 +6,7 @@
 //! ([`unicycle::Tracker::track`]). It names only the SDK's plain types, so it runs natively in tests
 //! exactly as inside the components.
 
+pub mod door;
 pub mod error;
 pub mod goal;
 pub mod params;
@@ -14,6 +15,7 @@ pub mod scene;
 pub mod testing;
 pub mod unicycle;
 
+pub use door::Doors;
 pub use error::SetupError;
 pub use goal::{Goals, Intent};
 pub use params::Params;
@@ -44,11 +46,16 @@ pub struct Walker {
     pub router: Router,
     /// The real walls, for the tracker's guard and the models' wall terms.
     pub guard: WallGuard,
+    /// The map's doors, when the walker gives way at them (`give_way`, on by default).
+    pub doors: Option<Doors>,
+    /// The agent's id, which breaks ties at a door.
+    pub id: u32,
 }
 
 impl Walker {
     /// Builds the shared part of a walker from its configuration, refusing goals it cannot reach.
-    pub fn new(config: &Config, speed: f64, route_margin: f64) -> Result<Self, SetupError> {
+    /// `give_way` turns on waiting at doors for people coming through ([`door`]).
+    pub fn new(config: &Config, speed: f64, route_margin: f64, give_way: bool) -> Result<Self, SetupError> {
         if let Kinematics::Grid(_) = config.kinematics {
             return Err(SetupError::Grid);
         }
@@ -56,19 +63,27 @@ impl Walker {
         let router = Router::new(&config.map, radius + route_margin);
         let guard = WallGuard::new(&config.map, radius);
         let goals = Goals::new(config, &router)?;
-        Ok(Self { speed, radius, goals, router, guard })
+        let doors = give_way.then(|| Doors::new(&config.map, radius));
+        Ok(Self { speed, radius, goals, router, guard, doors, id: config.id })
     }
 
-    /// The velocity (px/tick) the walker would take with nobody around: along the route to its
-    /// current intent at the preferred speed, slowing on arrival; zero when holding still.
+    /// The velocity (px/tick) the walker wants before its avoidance model: along the route to its
+    /// current intent at the preferred speed, slowing on arrival; zero when holding still, and
+    /// backing off or standing while it gives way at a door.
     pub fn preferred_velocity(&mut self, obs: &Observation, others: &[Neighbour]) -> P2 {
         let pos = P2::new(obs.pose.x, obs.pose.y);
         match self.goals.intent(obs.tick, pos, others, &self.router) {
             Intent::Hold => P2::default(),
             Intent::Go { target, stop_within } => {
-                let Some((aim, remaining)) = self.router.next_waypoint(pos, target) else {
+                let Some(path) = self.router.path(pos, target) else {
                     return P2::default();
                 };
+                if let Some(wait) =
+                    self.doors.as_ref().and_then(|d| d.give_way(self.id, pos, &path, others, self.speed))
+                {
+                    return wait;
+                }
+                let (aim, remaining) = route::waypoint_on(&path, pos);
                 let to = aim - pos;
                 let len = to.length();
                 if len < 1e-9 {

@@ -29,6 +29,16 @@ impl<'a> Params<'a> {
         }
         Ok(value)
     }
+
+    /// The switch under `key` (default `default`): `true` or `false`.
+    pub fn flag(&self, key: &str, default: bool) -> Result<bool, SetupError> {
+        match self.pairs.iter().find(|(k, _)| k == key).map(|(_, v)| v.trim()) {
+            None => Ok(default),
+            Some("true") => Ok(true),
+            Some("false") => Ok(false),
+            Some(other) => Err(SetupError::NotAFlag { key: key.to_owned(), value: other.to_owned() }),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -49,5 +59,18 @@ mod tests {
         check(&[("speed", "3")], Err("params.speed: 3 is outside [0, 2]"));
         check(&[("speed", "NaN")], Err("params.speed: NaN is outside [0, 2]"));
         check(&[("sped", "1")], Err("params.sped: unknown parameter (known: speed, tau)"));
+    }
+
+    #[test]
+    fn flags_defaults_and_errors() {
+        let check = |value: Option<&str>, expected: Result<bool, &str>| {
+            let pairs: Vec<(String, String)> = value.iter().map(|v| ("give_way".to_owned(), (*v).to_owned())).collect();
+            let got = Params::new(&pairs, &["give_way"]).and_then(|p| p.flag("give_way", true));
+            assert_eq!(got.map_err(|e| e.to_string()), expected.map_err(str::to_owned));
+        };
+        check(None, Ok(true));
+        check(Some("false"), Ok(false));
+        check(Some(" true "), Ok(true));
+        check(Some("1"), Err("params.give_way: \"1\" is not true or false"));
     }
 }

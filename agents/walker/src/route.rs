@@ -50,11 +50,16 @@ impl Router {
     /// `None` when no route exists.
     pub fn next_waypoint(&self, pos: P2, target: P2) -> Option<(P2, f64)> {
         let path = self.path(pos, target)?;
-        let remaining = path_length(&path);
-        // A corner already reached (within a pixel) hands over to the next one.
-        let aim = path.iter().skip(1).find(|p| p.distance(pos) > 1.0).copied().unwrap_or(path[path.len() - 1]);
-        Some((aim, remaining))
+        Some(waypoint_on(&path, pos))
     }
+}
+
+/// The point to head for on `path` (which starts at `pos`), and the path's length.
+pub fn waypoint_on(path: &[P2], pos: P2) -> (P2, f64) {
+    let remaining = path_length(path);
+    // A corner already reached (within a pixel) hands over to the next one.
+    let aim = path.iter().skip(1).find(|p| p.distance(pos) > 1.0).copied().unwrap_or(path[path.len() - 1]);
+    (aim, remaining)
 }
 
 /// The three-rooms map in the SDK's types, for tests.

@@ -303,4 +303,30 @@ pub mod checks {
             .collect();
         run(&map, &mut bodies, 600, 15.0)
     }
+
+    /// Counterflow through the west passage of the three rooms: `per_side` walkers of type `A`
+    /// below it walk to the north room and `per_side` above it walk to the west room, from
+    /// spots and headings drawn from `seed`, with `give_way` as given, for at most `ticks`.
+    pub fn door_counterflow<A: Agent + 'static>(seed: u64, per_side: usize, give_way: bool, ticks: u64) -> Report {
+        let map = three_rooms();
+        let flag = give_way.to_string();
+        let params = [("give_way", flag.as_str())];
+        let mut rng = sds_sdk::kernel::SplitMix64::new(seed);
+        let mut bodies = Vec::new();
+        for i in 0..2 * per_side {
+            let north = i % 2 == 1;
+            let k = (i / 2) as f64;
+            // Spread along the wall, 60-200 px from the passage's mouth on each side.
+            let x = 150.0 + 110.0 * (rng.signed() + 1.0) / 2.0;
+            let depth = 60.0 + 40.0 * k + 20.0 * (rng.signed() + 1.0) / 2.0;
+            let (y, target, theta) = if north {
+                (310.0 + depth, (60.0 + 60.0 * k, 120.0), -90.0)
+            } else {
+                (290.0 - depth, (100.0 + 80.0 * k, 500.0), 90.0)
+            };
+            let cfg = config(i as u32, map.clone(), goal(GoalKind::Point, Some(target)), &params, seed * 31 + i as u64);
+            bodies.push(body::<A>(cfg, Pose { x, y, theta: theta + 40.0 * rng.signed() }));
+        }
+        run(&map, &mut bodies, ticks, 15.0)
+    }
 }
