@@ -411,6 +411,16 @@ fn panic_message(stderr: &[u8]) -> Option<String> {
     None
 }
 
+/// What a refusal's message says after the agent's name: `init` returned an error, which is the
+/// agent's verdict on its configuration (a parameter, a goal), not a misbehaviour.
+const REFUSED: &str = "refused to play";
+
+/// True when `fault` is an agent refusing its configuration at `init` (as opposed to trapping,
+/// running out of fuel or memory there): the configuration, not the agent, needs fixing.
+pub fn is_refusal(fault: &AgentFault) -> bool {
+    fault.kind == FaultKind::Init && fault.message.contains(&format!(" {REFUSED}: "))
+}
+
 impl Controller for WasmController {
     fn init(&mut self, config: &AgentConfig) -> Result<AgentInfo, AgentFault> {
         // A new episode: a fresh store, a clean slate.
@@ -446,7 +456,7 @@ impl Controller for WasmController {
         let outcome = match result {
             Ok(Ok(info)) => Ok(info),
             Ok(Err(reason)) => {
-                Err(AgentFault::new(FaultKind::Init, format!("agent {} refused to play: {reason}", self.plugin.name())))
+                Err(AgentFault::new(FaultKind::Init, format!("agent {} {REFUSED}: {reason}", self.plugin.name())))
             }
             Err(e) => Err(classify(self.plugin.name(), &self.limits, live.store.data(), &e, Phase::Init)),
         };

@@ -15,7 +15,7 @@ mod host;
 mod sandbox;
 
 pub use check::{CheckOptions, CheckReport, check_agent, check_agent_with};
-pub use controller::{Limits, LogLevel, LogLine, WasmController};
+pub use controller::{Limits, LogLevel, LogLine, WasmController, is_refusal};
 pub use error::HostError;
 pub use host::{CacheStats, Host, HostConfig, MAX_COMPONENT_BYTES, Plugin, precheck};
 pub use sandbox::{

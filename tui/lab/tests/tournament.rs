@@ -238,6 +238,49 @@ fn a_hostile_wasm_agent_loses_its_episodes_and_nothing_else_changes() {
     assert!(la.iter().all(|l| l.entrants[0].fuel.is_some_and(|f| f > 0)), "wasm runs are metered");
 }
 
+/// An agent refusing its configuration (a misspelt parameter, here) is a mistake in the
+/// tournament file: found before anything runs, naming the entrant, the scenario and the
+/// parameter, with `--out` untouched. An agent that panics in `init` is the agent's fault: the
+/// tournament runs and records it in that entrant's rows.
+#[test]
+fn a_refused_configuration_stops_the_tournament_before_it_starts() {
+    let agents = Agents::new(None, Default::default()).unwrap();
+    let wasm = |s: &Setup| agents.controller(s);
+    let store = |f: &Fixture| Store::new(f.dir.path().join("data"));
+    let typo = fixture(&["greedy", "kind = \"orca\"\nparams = { give_wya = true }"], false);
+    let out = typo.dir.path().join("out");
+    let prep = config::load(&typo.file).unwrap();
+    let err = run(&prep, &store(&typo), &wasm, &opts(&out, 2)).unwrap_err().to_string();
+    assert!(
+        err.contains("t.toml:")
+            && err.contains(
+                "entrants[1]: in scenario `duel`: agent orca refused to play: params.give_wya: unknown parameter"
+            ),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing was written");
+    for mode in ["init-refuse", "init-panic"] {
+        let hostile = format!("kind = \"hostile.wasm\"\nparams = {{ mode = \"{mode}\" }}");
+        let field = fixture(&["greedy", &hostile], false);
+        fs::write(field.dir.path().join("hostile.wasm"), sds_bundled::hostile("hostile").unwrap()).unwrap();
+        let out = field.dir.path().join("out");
+        let prep = config::load(&field.file).unwrap();
+        let got = run(&prep, &store(&field), &wasm, &opts(&out, 2));
+        if mode == "init-refuse" {
+            let err = got.unwrap_err().to_string();
+            assert!(err.contains("entrants[1]: in scenario `duel`: agent hostile refused to play"), "{err}");
+        } else {
+            got.unwrap();
+            let faults: Vec<_> = lines(&out)
+                .into_iter()
+                .filter(|l| l.id.contains("/hostile/"))
+                .map(|l| l.entrants[0].fault.as_ref().map(|f| f.kind))
+                .collect();
+            assert_eq!(faults, vec![Some(FaultKind::Init); 6]);
+        }
+    }
+}
+
 #[test]
 fn entrants_probing_the_host_cost_the_others_nothing() {
     // Guests that sleep, leak host resources, or log lines too large for a host call: each is

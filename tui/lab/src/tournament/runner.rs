@@ -107,34 +107,45 @@ fn entrant_slots(prep: &Prepared, unit: &Unit) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// Asks the factory for every controller of each scenario's first episode, so an unknown entrant
-/// or a missing `.wasm` file is an error naming it before hours of work start.
+/// Builds and initialises every controller of each scenario entry's first episode, so an unknown
+/// entrant, a missing `.wasm` file, or an agent refusing its parameters or goal is an error
+/// naming it before hours of work start. An agent that traps or runs out of fuel in `init` is
+/// left to the episodes, which record it as that entrant's fault.
 fn preflight(prep: &Prepared, units: &[Unit], ghosts: &[Vec<Arc<Recording>>], factory: &SyncFactory<'_>) -> Result<()> {
     let mut checked = vec![false; prep.plan.entrants.len()];
+    let mut scenario_checked = vec![false; prep.plan.scenarios.len()];
     for unit in units {
         let slots = entrant_slots(prep, unit);
-        if slots.iter().all(|&(ei, _)| checked[ei]) {
+        if scenario_checked[unit.scenario] && slots.iter().all(|&(ei, _)| checked[ei]) {
             continue;
         }
+        let label = &prep.plan.scenarios[unit.scenario].label;
         let base = &prep.loaded[unit.scenario];
         let loaded = Loaded { scenario: scenario_for(prep, base, unit), base: base.base.clone() };
-        let Ok(episode) = Episode::new(&loaded.scenario, &ghosts[unit.scenario], unit.seed) else { continue };
+        let Ok(mut episode) = Episode::new(&loaded.scenario, &ghosts[unit.scenario], unit.seed) else { continue };
+        fill_assets(&loaded, &mut episode)?;
         for (k, setup) in episode.setups.iter().enumerate() {
-            if let Err(e) = factory(setup) {
-                match slots.iter().find(|&&(_, s)| s == k) {
-                    Some(&(ei, _)) => return Err(prep.kind_error(ei, sds_run::error_line(&e)).into()),
-                    None => bail!(
-                        "scenario `{}`: background agent `{}`: {}",
-                        prep.plan.scenarios[unit.scenario].label,
-                        setup.config.name,
-                        sds_run::error_line(&e)
-                    ),
-                }
+            let entrant = slots.iter().find(|&&(_, s)| s == k).map(|&(ei, _)| ei);
+            let background = |message: String| {
+                Error::Invalid(format!("scenario `{label}`: background agent `{}`: {message}", setup.config.name))
+            };
+            let mut controller = factory(setup).map_err(|e| match entrant {
+                Some(ei) => prep.kind_error(ei, sds_run::error_line(&e)).into(),
+                None => background(sds_run::error_line(&e)),
+            })?;
+            if let Err(fault) = controller.init(&setup.config)
+                && sds_host::is_refusal(&fault)
+            {
+                return Err(match entrant {
+                    Some(ei) => prep.entrant_error(ei, format!("in scenario `{label}`: {}", fault.message)).into(),
+                    None => background(fault.message),
+                });
             }
         }
         for (ei, _) in slots {
             checked[ei] = true;
         }
+        scenario_checked[unit.scenario] = true;
     }
     Ok(())
 }
