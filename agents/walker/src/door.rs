@@ -21,8 +21,9 @@
 //!
 //! Both sides measure the same distances to the same rectangle, so two walkers agree on who goes.
 //! Someone standing in the door (a ghost who stopped there) does not hold anyone: the walker goes
-//! and its model squeezes past, as before. Waiting means backing off along the axis to [`HOLD`]
-//! px from the door's face and standing there, which leaves the mouth free for whoever comes out.
+//! and its model squeezes past, as before. Waiting means backing off along the axis until the
+//! walker's edge is [`HOLD_BEYOND_RADIUS`] px from the door's face, and standing there, which
+//! leaves the mouth free for whoever comes out.
 
 use sds_planning::{P2, Rect};
 use sds_sdk::StaticMap;
