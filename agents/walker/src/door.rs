@@ -196,10 +196,10 @@ impl Doors {
         None
     }
 
-    /// The velocity (px/tick) to take instead of the route's while giving way, or `None` to go
-    /// on. `id` is the walker's own, for ties; `route` starts where it stands.
-    pub fn give_way(&self, id: u32, pos: P2, route: &[P2], others: &[Neighbour], speed: f64) -> Option<P2> {
-        let door = self.next_on(route)?;
+    /// Whether a walker at `pos` (with id `id`, for ties) whose `route` starts where it stands
+    /// must wait before the door it enters next, and where: `None` to go on.
+    pub fn wait(&self, id: u32, pos: P2, route: &[P2], others: &[Neighbour]) -> Option<Wait> {
+        let door = *self.next_on(route)?;
         if door.holds(pos, self.radius) {
             return None;
         }
@@ -232,11 +232,44 @@ impl Doors {
         if !blocked {
             return None;
         }
-        // Wait beyond the mouth: back off along the axis while nearer than the hold distance.
         let face = if s > 0.0 { a0 } else { a1 };
-        let gap = (face - pa) * s;
-        let hold = self.radius + HOLD_BEYOND_RADIUS;
-        if gap < hold { Some(axis * (-0.5 * speed * ((hold - gap) / 10.0).min(1.0))) } else { Some(P2::default()) }
+        Some(Wait { door, axis, gap: (face - pa) * s, hold: self.radius + HOLD_BEYOND_RADIUS })
+    }
+
+    /// The velocity (px/tick) to take instead of the route's while giving way, or `None` to go
+    /// on. `id` is the walker's own, for ties; `route` starts where it stands.
+    pub fn give_way(&self, id: u32, pos: P2, route: &[P2], others: &[Neighbour], speed: f64) -> Option<P2> {
+        let w = self.wait(id, pos, route, others)?;
+        // Back off along the axis while nearer than the hold distance, then stand.
+        if w.gap < w.hold {
+            Some(w.axis * (-0.5 * speed * ((w.hold - w.gap) / 10.0).min(1.0)))
+        } else {
+            Some(P2::default())
+        }
+    }
+}
+
+/// Giving way at a door: which door, and how far from it to wait.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wait {
+    /// The door.
+    pub door: Door,
+    /// Unit vector of the crossing direction (into the door from the waiting side).
+    pub axis: P2,
+    /// Distance (px, along the axis) from the centre to the door's near face.
+    pub gap: f64,
+    /// Distance from the face (px, along the axis) at which to wait: the radius plus
+    /// [`HOLD_BEYOND_RADIUS`].
+    pub hold: f64,
+}
+
+impl Wait {
+    /// `p` moved back along the axis, where needed, so that it lies no nearer the door than the
+    /// hold distance; `from` is where the waiting body stands now.
+    pub fn held(&self, from: P2, p: P2) -> P2 {
+        // Axial distance still to go from `p` to the hold line, positive when `p` is beyond it.
+        let beyond = (p - from).dot(self.axis) - (self.gap - self.hold);
+        if beyond > 0.0 { p - self.axis * beyond } else { p }
     }
 }
 
@@ -303,5 +336,24 @@ mod tests {
         check((258.0, 200.0), &[through], None);
         // Already in the door: never wait.
         check((258.0, 292.0), &[other(1, (262.0, 330.0), (0.0, -1.0))], None);
+    }
+
+    #[test]
+    fn a_held_point_stops_at_the_hold_line() {
+        let doors = Doors::new(&tests_map(), 10.0);
+        let through = [other(1, (262.0, 300.0), (0.0, -1.0))];
+        let me = P2::new(258.0, 240.0);
+        let mut r = route();
+        r[0] = me;
+        let w = doors.wait(5, me, &r, &through).expect("waits");
+        assert_eq!((w.gap, w.hold), (50.0, 35.0));
+        // The hold line is y = 255: points beyond it come back to it, points short of it stay.
+        assert_eq!(w.held(me, P2::new(258.0, 270.0)), P2::new(258.0, 255.0));
+        assert_eq!(w.held(me, P2::new(250.0, 250.0)), P2::new(250.0, 250.0));
+        // Nearer than the hold line, even the spot it stands on goes back.
+        let near = P2::new(258.0, 265.0);
+        r[0] = near;
+        let w = doors.wait(5, near, &r, &through).expect("waits");
+        assert_eq!(w.held(near, near), P2::new(258.0, 255.0));
     }
 }
