@@ -35,9 +35,6 @@
 //! on, instead of by the network; 0 never; at most 600, and the history reaches that far back);
 //! `blind_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the other ghosts as
 //! neighbours, since its recording never saw this run's live agents, the robot included);
-//! `give_way` (`false`; `true`: with the social preset, wait before a single-file door, as the
-//! walkers do, while someone comes through it: the references stop where the robot's edge is
-//! 25 px from the door, `sds_walker::door`);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -58,7 +55,6 @@ use sds_sdk::{
     Action, Agent, AgentInfo, Config, GemColor, Goal, GoalKind, GoalRules, Kinematics, Motion, Observation, Vec2,
     kernel,
 };
-use sds_walker::Doors;
 
 /// Ticks between two global replans triggered by a lost line of sight.
 const REPLAN_COOLDOWN: u64 = 30;
@@ -105,8 +101,6 @@ pub struct RrtMpc {
     /// Observed ticks over which a neighbour who moved slower than `standing_speed` is taken to
     /// go on standing: a learned forecast of them is replaced by constant velocity; 0 never is.
     hold_standing: usize,
-    /// The map's single-file doors and this agent's id, when it gives way at them.
-    give_way: Option<(Doors, u32)>,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -502,14 +496,13 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 40] = [
+pub const PARAMETERS: [&str; 39] = [
     "blind_ghosts",
     "clearance",
     "closing_escape",
     "closing_gap",
     "closing_standing_gap",
     "filter_margins",
-    "give_way",
     "growth",
     "hold_standing",
     "horizon",
@@ -606,7 +599,6 @@ impl Agent for RrtMpc {
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
             hold_standing,
-            give_way: param(&config, "give_way", false)?.then(|| (Doors::new(&config.map, config.radius), config.id)),
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -677,17 +669,6 @@ impl Agent for RrtMpc {
             shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
         } else {
             reference
-        };
-        let reference = match &self.give_way {
-            Some((doors, id)) if cfg.separation.is_some() => {
-                let mut route = vec![me];
-                route.extend(self.path.iter().skip(self.cursor + 1).copied());
-                match doors.wait(*id, me, &route, &sds_walker::neighbours(obs)) {
-                    Some(wait) => reference.into_iter().map(|r| wait.held(me, r)).collect(),
-                    None => reference,
-                }
-            }
-            _ => reference,
         };
         let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
         let problem = MpcProblem {

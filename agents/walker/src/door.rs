@@ -263,16 +263,6 @@ pub struct Wait {
     pub hold: f64,
 }
 
-impl Wait {
-    /// `p` moved back along the axis, where needed, so that it lies no nearer the door than the
-    /// hold distance; `from` is where the waiting body stands now.
-    pub fn held(&self, from: P2, p: P2) -> P2 {
-        // Axial distance still to go from `p` to the hold line, positive when `p` is beyond it.
-        let beyond = (p - from).dot(self.axis) - (self.gap - self.hold);
-        if beyond > 0.0 { p - self.axis * beyond } else { p }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -336,24 +326,5 @@ mod tests {
         check((258.0, 200.0), &[through], None);
         // Already in the door: never wait.
         check((258.0, 292.0), &[other(1, (262.0, 330.0), (0.0, -1.0))], None);
-    }
-
-    #[test]
-    fn a_held_point_stops_at_the_hold_line() {
-        let doors = Doors::new(&tests_map(), 10.0);
-        let through = [other(1, (262.0, 300.0), (0.0, -1.0))];
-        let me = P2::new(258.0, 240.0);
-        let mut r = route();
-        r[0] = me;
-        let w = doors.wait(5, me, &r, &through).expect("waits");
-        assert_eq!((w.gap, w.hold), (50.0, 35.0));
-        // The hold line is y = 255: points beyond it come back to it, points short of it stay.
-        assert_eq!(w.held(me, P2::new(258.0, 270.0)), P2::new(258.0, 255.0));
-        assert_eq!(w.held(me, P2::new(250.0, 250.0)), P2::new(250.0, 250.0));
-        // Nearer than the hold line, even the spot it stands on goes back.
-        let near = P2::new(258.0, 265.0);
-        r[0] = near;
-        let w = doors.wait(5, near, &r, &through).expect("waits");
-        assert_eq!(w.held(near, near), P2::new(258.0, 255.0));
     }
 }
