@@ -42,11 +42,5 @@ proptest! {
 /// (without it, 3 of the 20 three-a-side draws froze for the whole 30 s when this was written).
 #[test]
 fn counterflow_through_a_door_never_jams() {
-    for per_side in 1..=3 {
-        for seed in 0..20 {
-            let r = checks::door_counterflow::<Orca>(seed, per_side, true, 1200);
-            assert!(r.arrived.iter().all(Option::is_some), "{per_side} a side, seed {seed}: {:?}", r.arrived);
-            assert!(r.min_wall_gap >= 0.0, "{per_side} a side, seed {seed}: wall gap {}", r.min_wall_gap);
-        }
-    }
+    checks::counterflow_through_a_door_never_jams::<Orca>(1200, false);
 }

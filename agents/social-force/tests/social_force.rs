@@ -57,14 +57,7 @@ proptest! {
 /// headings each: giving way at the door, everyone arrives within 30 s without touching anyone.
 #[test]
 fn counterflow_through_a_door_never_jams() {
-    for per_side in 1..=3 {
-        for seed in 0..20 {
-            let r = checks::door_counterflow::<SocialForce>(seed, per_side, true, 1800);
-            assert!(r.arrived.iter().all(Option::is_some), "{per_side} a side, seed {seed}: {:?}", r.arrived);
-            assert!(r.min_pair >= 20.0, "{per_side} a side, seed {seed}: closest approach {}", r.min_pair);
-            assert!(r.min_wall_gap >= 0.0, "{per_side} a side, seed {seed}: wall gap {}", r.min_wall_gap);
-        }
-    }
+    checks::counterflow_through_a_door_never_jams::<SocialForce>(1800, true);
 }
 
 /// The same scenes without giving way: the circular forces of two people face to face in the

@@ -329,4 +329,24 @@ pub mod checks {
         }
         run(&map, &mut bodies, ticks, 15.0)
     }
+
+    /// [`door_counterflow`] with giving way, one to three walkers a side, 20 draws each: everyone
+    /// arrives within `ticks` and keeps off the walls, and when `no_contact` nobody touches.
+    ///
+    /// # Panics
+    /// When a draw breaks one of those, naming it.
+    pub fn counterflow_through_a_door_never_jams<A: Agent + 'static>(ticks: u64, no_contact: bool) {
+        for per_side in 1..=3 {
+            for seed in 0..20 {
+                let r = door_counterflow::<A>(seed, per_side, true, ticks);
+                assert!(r.arrived.iter().all(Option::is_some), "{per_side} a side, seed {seed}: {:?}", r.arrived);
+                assert!(r.min_wall_gap >= 0.0, "{per_side} a side, seed {seed}: wall gap {}", r.min_wall_gap);
+                assert!(
+                    !no_contact || r.min_pair >= 20.0,
+                    "{per_side} a side, seed {seed}: closest approach {}",
+                    r.min_pair
+                );
+            }
+        }
+    }
 }

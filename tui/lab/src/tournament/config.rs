@@ -169,24 +169,17 @@ impl Prepared {
     /// An error about entrant `i` as a whole (its parameters, as its agent judged them), at its
     /// `kind` field's position.
     pub fn entrant_error(&self, i: usize, message: String) -> TournamentError {
-        let p = self.kind_pos.get(i).copied().unwrap_or_default();
-        TournamentError {
-            file: self.file.clone(),
-            line: p.line,
-            column: p.column,
-            message: format!("entrants[{i}]: {message}"),
-        }
+        self.at_kind(i, format!("entrants[{i}]: {message}"))
     }
 
     /// An error pointing at entrant `i`'s `kind`.
     pub fn kind_error(&self, i: usize, message: String) -> TournamentError {
+        self.at_kind(i, format!("entrants[{i}].kind: {message}"))
+    }
+
+    fn at_kind(&self, i: usize, message: String) -> TournamentError {
         let p = self.kind_pos.get(i).copied().unwrap_or_default();
-        TournamentError {
-            file: self.file.clone(),
-            line: p.line,
-            column: p.column,
-            message: format!("entrants[{i}].kind: {message}"),
-        }
+        TournamentError { file: self.file.clone(), line: p.line, column: p.column, message }
     }
 }
 
