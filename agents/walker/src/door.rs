@@ -25,6 +25,8 @@
 //! walker's edge is [`HOLD_BEYOND_RADIUS`] px from the door's face, and standing there, which
 //! leaves the mouth free for whoever comes out.
 
+use std::collections::BTreeMap;
+
 use sds_planning::{P2, Rect};
 use sds_sdk::StaticMap;
 
@@ -133,9 +135,34 @@ impl Doors {
             Rect { min: P2::new(0.0, h), max: P2::new(w, h + 1.0) },
         ]);
         let narrow = NARROW_RADII * radius;
+        // Only solids within `narrow` of each other can bound a door, and only those can lie in
+        // it: a grid of `narrow`-sized cells finds them, so a map of thousands of walls costs
+        // thousands of local checks, not millions of pairs.
+        let cell = narrow.max(1.0);
+        let span = |lo: f64, hi: f64| ((lo / cell).floor() as i64)..=((hi / cell).floor() as i64);
+        let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
+        for (k, r) in solids.iter().enumerate() {
+            for cx in span(r.min.x, r.max.x) {
+                for cy in span(r.min.y, r.max.y) {
+                    grid.entry((cx, cy)).or_default().push(k);
+                }
+            }
+        }
+        let near = |r: &Rect| {
+            let mut out: Vec<usize> = Vec::new();
+            for cx in span(r.min.x - narrow, r.max.x + narrow) {
+                for cy in span(r.min.y - narrow, r.max.y + narrow) {
+                    out.extend(grid.get(&(cx, cy)).into_iter().flatten());
+                }
+            }
+            out.sort_unstable();
+            out.dedup();
+            out
+        };
         let mut doors = Vec::new();
         for i in 0..walls {
-            for j in 0..solids.len() {
+            let close = near(&solids[i]);
+            for &j in &close {
                 if i == j || (j < walls && j < i) {
                     continue;
                 }
@@ -156,16 +183,24 @@ impl Doors {
                     } else {
                         Rect { min: P2::new(span_lo, gap_lo), max: P2::new(span_hi, gap_hi) }
                     };
-                    if solids.iter().any(|s| overlaps(s, &rect)) {
+                    // Whatever overlaps the gap is within `narrow` of wall i, so among `close`.
+                    if close.iter().any(|&k| overlaps(&solids[k], &rect)) {
                         continue;
                     }
-                    let door = Door { rect, along_y };
-                    if !doors.contains(&door) {
-                        doors.push(door);
-                    }
+                    doors.push(Door { rect, along_y });
                 }
             }
         }
+        let order = |d: &Door| [d.rect.min.x, d.rect.min.y, d.rect.max.x, d.rect.max.y, f64::from(u8::from(d.along_y))];
+        doors.sort_by(|a, b| {
+            order(a)
+                .iter()
+                .zip(order(b).iter())
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        doors.dedup();
         Self { doors, radius }
     }
 
@@ -183,7 +218,7 @@ impl Doors {
             let hit = self
                 .doors
                 .iter()
-                .filter(|d| segment_meets(a, b, &d.rect))
+                .filter(|d| d.rect.distance_to(a) <= len && segment_meets(a, b, &d.rect))
                 .min_by(|x, y| x.rect.distance_to(a).total_cmp(&y.rect.distance_to(a)));
             if hit.is_some() {
                 return hit;
@@ -292,6 +327,23 @@ mod tests {
         map.walls.push(sds_sdk::Rect { min: sds_sdk::Vec2::new(400.0, 100.0), max: sds_sdk::Vec2::new(560.0, 120.0) });
         let doors = Doors::new(&map, 10.0);
         assert!(doors.doors().iter().any(|d| d.rect.min.x == 560.0 && d.rect.max.x == 600.0 && d.along_y));
+    }
+
+    #[test]
+    fn a_lattice_of_thousands_of_pillars_has_a_door_between_each_neighbouring_pair() {
+        // 60 x 60 pillars, 10 px square, 30 px apart: every horizontal or vertical neighbour pair
+        // leaves a gap a body fits through alone, diagonal pairs none, and the bounds are too far.
+        let rect = |x: f64, y: f64| sds_sdk::Rect {
+            min: sds_sdk::Vec2::new(x, y),
+            max: sds_sdk::Vec2::new(x + 10.0, y + 10.0),
+        };
+        let walls = (0..60)
+            .flat_map(|i| (0..60).map(move |j| rect(100.0 + 40.0 * i as f64, 100.0 + 40.0 * j as f64)))
+            .collect();
+        let map = StaticMap { width: 2570.0, height: 2570.0, walls, gems: vec![], rooms: vec![] };
+        let doors = Doors::new(&map, 10.0);
+        assert_eq!(doors.doors().len(), 2 * 60 * 59);
+        assert_eq!(doors.doors().iter().filter(|d| d.along_y).count(), 60 * 59);
     }
 
     /// A walker in the west room heading north through the west passage (door x 240..290).
