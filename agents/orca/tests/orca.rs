@@ -44,3 +44,22 @@ proptest! {
 fn counterflow_through_a_door_never_jams() {
     checks::counterflow_through_a_door_never_jams::<Orca>(1200, false);
 }
+
+/// A map that is not the three rooms: two walkers meet in a corridor between two open halves of
+/// the world. Giving way, both arrive from every draw in corridors 40-55 px wide and 100-300 px
+/// long; without it the 200 x 40 px corridor froze them in 7 of the 10 draws when this was written.
+#[test]
+fn counterflow_through_a_corridor_never_jams() {
+    for (length, width) in [(200.0, 40.0), (300.0, 45.0), (100.0, 55.0)] {
+        for seed in 0..10 {
+            let r = checks::corridor_counterflow::<Orca>(seed, length, width, true, 2400);
+            assert!(r.arrived.iter().all(Option::is_some), "{length} x {width}, seed {seed}: {:?}", r.arrived);
+        }
+    }
+    let frozen = (0..10)
+        .filter(|&seed| {
+            checks::corridor_counterflow::<Orca>(seed, 200.0, 40.0, false, 2400).arrived.iter().any(Option::is_none)
+        })
+        .count();
+    assert!(frozen >= 5, "only {frozen} of 10 froze without giving way");
+}

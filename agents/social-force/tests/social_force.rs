@@ -73,3 +73,26 @@ fn without_giving_way_the_door_jams() {
         .count();
     assert!(jammed >= 10, "only {jammed} of 20 jammed");
 }
+
+/// A map that is not the three rooms: two walkers meet in a 100 x 55 px corridor between two open
+/// halves of the world. Giving way, both arrive from every draw; without it 8 of the 10 draws
+/// jammed when this was written. (In corridors of 40-45 px the model's 8 px route margin leaves
+/// a band of 4-9 px, and a walker pushed off it by the other often never gets back in:
+/// docs/DESIGN.md.)
+#[test]
+fn counterflow_through_a_corridor_never_jams() {
+    for seed in 0..10 {
+        let r = checks::corridor_counterflow::<SocialForce>(seed, 100.0, 55.0, true, 2400);
+        assert!(r.arrived.iter().all(Option::is_some), "seed {seed}: {:?}", r.arrived);
+        assert!(r.min_pair >= 20.0, "seed {seed}: closest approach {}", r.min_pair);
+    }
+    let jammed = (0..10)
+        .filter(|&seed| {
+            checks::corridor_counterflow::<SocialForce>(seed, 100.0, 55.0, false, 2400)
+                .arrived
+                .iter()
+                .any(Option::is_none)
+        })
+        .count();
+    assert!(jammed >= 5, "only {jammed} of 10 jammed without giving way");
+}

@@ -349,4 +349,44 @@ pub mod checks {
             }
         }
     }
+
+    /// Two walkers of type `A` meeting in a corridor `width` px wide and `length` px long between
+    /// two open rooms (a map that is not the three rooms), one from each end, `seed` drawing
+    /// their spots; with `give_way` as given, for at most `ticks`.
+    pub fn corridor_counterflow<A: Agent + 'static>(
+        seed: u64,
+        length: f64,
+        width: f64,
+        give_way: bool,
+        ticks: u64,
+    ) -> Report {
+        let (x0, x1) = (300.0 - length / 2.0, 300.0 + length / 2.0);
+        let (y0, y1) = (300.0 - width / 2.0, 300.0 + width / 2.0);
+        let map = StaticMap {
+            width: 600.0,
+            height: 600.0,
+            walls: vec![
+                Rect { min: Vec2::new(x0, 0.0), max: Vec2::new(x1, y0) },
+                Rect { min: Vec2::new(x0, y1), max: Vec2::new(x1, 600.0) },
+            ],
+            gems: vec![],
+            rooms: vec![],
+        };
+        let flag = give_way.to_string();
+        let params = [("give_way", flag.as_str())];
+        let mut rng = sds_sdk::kernel::SplitMix64::new(seed);
+        let mut spot = |x: f64| (x + 20.0 * rng.signed(), 300.0 + 60.0 * rng.signed());
+        let (a, b) = (spot(x0 / 2.0), spot((x1 + 600.0) / 2.0));
+        let mut bodies = vec![
+            body::<A>(
+                config(0, map.clone(), goal(GoalKind::Point, Some((560.0, 300.0))), &params, seed * 2 + 1),
+                Pose { x: a.0, y: a.1, theta: 0.0 },
+            ),
+            body::<A>(
+                config(1, map.clone(), goal(GoalKind::Point, Some((40.0, 300.0))), &params, seed * 2 + 2),
+                Pose { x: b.0, y: b.1, theta: 180.0 },
+            ),
+        ];
+        run(&map, &mut bodies, ticks, 15.0)
+    }
 }
