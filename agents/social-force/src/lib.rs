@@ -37,8 +37,20 @@ pub const TICKS_PER_S: f64 = 60.0;
 /// The parameter keys the agent accepts.
 pub const PARAMS: [&str; 10] = ["speed", "tau", "a", "b", "k", "lambda", "noise", "bias", "margin", "give_way"];
 
-/// Route clearance beyond the radius, px.
+/// Route clearance beyond the radius, px, where the map leaves room for it.
 const SF_ROUTE_MARGIN: f64 = 8.0;
+
+/// The route band (px) the margin leaves in a map's narrowest door at most: what 8 px leaves in
+/// the three rooms' 50 px passages for a 10 px body.
+const ROUTE_BAND: f64 = 14.0;
+
+/// The route margin for a body of `radius` on `map`: [`SF_ROUTE_MARGIN`], or less where the
+/// narrowest door (`sds_walker::door`) would keep less than [`ROUTE_BAND`] px of route band
+/// (never below 0).
+pub fn route_margin(map: &sds_sdk::StaticMap, radius: f64) -> f64 {
+    let narrowest = sds_walker::Doors::new(map, radius).doors().iter().map(|d| d.width()).fold(f64::INFINITY, f64::min);
+    ((narrowest - 2.0 * radius - ROUTE_BAND) / 2.0).clamp(0.0, SF_ROUTE_MARGIN)
+}
 
 /// Integration steps per tick.
 const SUBSTEPS: usize = 4;
@@ -107,7 +119,10 @@ impl SocialForce {
         let cfg = ForceConfig::from_params(&params)?;
         // Corners hugged at 3 px would sit where the wall force (25 e^{-3/4} m/s^2) is four times
         // the driving force, and the walker would bounce off its own route; at 8 px they balance.
-        let walker = Walker::new(config, cfg.speed, SF_ROUTE_MARGIN, params.flag("give_way", true)?)?;
+        // But in a door of 40 px, 8 px leaves a band of 4 px that a walker pushed off at the mouth
+        // sways before and never regains, so a map with such doors gets a smaller margin.
+        let margin = route_margin(&config.map, config.radius);
+        let walker = Walker::new(config, cfg.speed, margin, params.flag("give_way", true)?)?;
         Ok(Self {
             walker,
             cfg,

@@ -74,17 +74,19 @@ fn without_giving_way_the_door_jams() {
     assert!(jammed >= 10, "only {jammed} of 20 jammed");
 }
 
-/// A map that is not the three rooms: two walkers meet in a 100 x 55 px corridor between two open
-/// halves of the world. Giving way, both arrive from every draw; without it 8 of the 10 draws
-/// jammed when this was written. (In corridors of 40-45 px the model's 8 px route margin leaves
-/// a band of 4-9 px, and a walker pushed off it by the other often never gets back in:
-/// docs/DESIGN.md.)
+/// A map that is not the three rooms: two walkers meet in a corridor between two open halves of
+/// the world. Giving way, both arrive from every draw in corridors 40-55 px wide and 100-300 px
+/// long, without touching; without it 8 of the 10 draws through 100 x 55 px jammed when this was
+/// written. The two narrow corridors also check the route margin that shrinks for narrow doors:
+/// with 8 px everywhere, one walker of the pair never got into the 40 px one in 7 of 10 draws.
 #[test]
 fn counterflow_through_a_corridor_never_jams() {
-    for seed in 0..10 {
-        let r = checks::corridor_counterflow::<SocialForce>(seed, 100.0, 55.0, true, 2400);
-        assert!(r.arrived.iter().all(Option::is_some), "seed {seed}: {:?}", r.arrived);
-        assert!(r.min_pair >= 20.0, "seed {seed}: closest approach {}", r.min_pair);
+    for (length, width) in [(200.0, 40.0), (300.0, 45.0), (100.0, 55.0)] {
+        for seed in 0..10 {
+            let r = checks::corridor_counterflow::<SocialForce>(seed, length, width, true, 2400);
+            assert!(r.arrived.iter().all(Option::is_some), "{length} x {width}, seed {seed}: {:?}", r.arrived);
+            assert!(r.min_pair >= 20.0, "{length} x {width}, seed {seed}: closest approach {}", r.min_pair);
+        }
     }
     let jammed = (0..10)
         .filter(|&seed| {
@@ -95,4 +97,26 @@ fn counterflow_through_a_corridor_never_jams() {
         })
         .count();
     assert!(jammed >= 5, "only {jammed} of 10 jammed without giving way");
+}
+
+/// The route margin: 8 px where the narrowest door leaves a 14 px band with it (the three rooms),
+/// less in narrower doors, never below 0, and 8 px on a map with no doors.
+#[test]
+fn the_route_margin_shrinks_only_for_narrow_doors() {
+    use sds_sdk::{Rect, StaticMap, Vec2};
+    let corridor = |width: f64| StaticMap {
+        width: 600.0,
+        height: 600.0,
+        walls: vec![
+            Rect { min: Vec2::new(200.0, 0.0), max: Vec2::new(400.0, 300.0 - width / 2.0) },
+            Rect { min: Vec2::new(200.0, 300.0 + width / 2.0), max: Vec2::new(400.0, 600.0) },
+        ],
+        gems: vec![],
+        rooms: vec![],
+    };
+    assert_eq!(sds_social_force::route_margin(&sds_walker::testing::three_rooms(), 10.0), 8.0);
+    assert_eq!(sds_social_force::route_margin(&sds_walker::testing::open(), 10.0), 8.0);
+    assert_eq!(sds_social_force::route_margin(&corridor(40.0), 10.0), 3.0);
+    assert_eq!(sds_social_force::route_margin(&corridor(45.0), 10.0), 5.5);
+    assert_eq!(sds_social_force::route_margin(&corridor(25.0), 10.0), 0.0);
 }

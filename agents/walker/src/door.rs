@@ -74,6 +74,12 @@ impl Door {
         if self.along_y { P2::new(0.0, 1.0) } else { P2::new(1.0, 0.0) }
     }
 
+    /// The gap's width: the free distance between the two walls.
+    pub fn width(&self) -> f64 {
+        let (_, (l0, l1)) = self.ranges();
+        l1 - l0
+    }
+
     /// True when a disc of radius `r` centred at `p` is in the door: within its axial span, and
     /// laterally overlapping it.
     pub fn holds(&self, p: P2, r: f64) -> bool {
@@ -313,7 +319,7 @@ mod tests {
         let rects: Vec<[f64; 4]> =
             doors.doors().iter().map(|d| [d.rect.min.x, d.rect.min.y, d.rect.max.x, d.rect.max.y]).collect();
         assert_eq!(rects, vec![[240.0, 290.0, 290.0, 310.0], [310.0, 290.0, 360.0, 310.0]]);
-        assert!(doors.doors().iter().all(|d| d.along_y));
+        assert!(doors.doors().iter().all(|d| d.along_y && d.width() == 50.0));
         // A bigger body fits neither passage as a door of its own (a 30 px disc needs 60 px).
         assert!(Doors::new(&tests_map(), 30.0).doors().is_empty());
         // Small bodies pass two abreast: 50 px is wider than six 5 px radii.
