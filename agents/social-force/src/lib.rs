@@ -44,9 +44,8 @@ const SF_ROUTE_MARGIN: f64 = 8.0;
 /// the three rooms' 50 px passages for a 10 px body.
 const ROUTE_BAND: f64 = 14.0;
 
-/// The route margin for a body of `radius` on `map`: [`SF_ROUTE_MARGIN`], or less where the
-/// narrowest door (`sds_walker::door`) would keep less than [`ROUTE_BAND`] px of route band
-/// (never below 0).
+/// The route margin for a body of `radius` on `map`: 8 px, or less where the narrowest door
+/// (`sds_walker::door`) would keep less than 14 px of route band with it (never below 0).
 pub fn route_margin(map: &sds_sdk::StaticMap, radius: f64) -> f64 {
     let narrowest = sds_walker::Doors::new(map, radius).doors().iter().map(|d| d.width()).fold(f64::INFINITY, f64::min);
     ((narrowest - 2.0 * radius - ROUTE_BAND) / 2.0).clamp(0.0, SF_ROUTE_MARGIN)
