@@ -50,16 +50,6 @@ fn counterflow_through_a_door_never_jams() {
 /// long; without it the 200 x 40 px corridor froze them in 7 of the 10 draws when this was written.
 #[test]
 fn counterflow_through_a_corridor_never_jams() {
-    for (length, width) in [(200.0, 40.0), (300.0, 45.0), (100.0, 55.0)] {
-        for seed in 0..10 {
-            let r = checks::corridor_counterflow::<Orca>(seed, length, width, true, 2400);
-            assert!(r.arrived.iter().all(Option::is_some), "{length} x {width}, seed {seed}: {:?}", r.arrived);
-        }
-    }
-    let frozen = (0..10)
-        .filter(|&seed| {
-            checks::corridor_counterflow::<Orca>(seed, 200.0, 40.0, false, 2400).arrived.iter().any(Option::is_none)
-        })
-        .count();
-    assert!(frozen >= 5, "only {frozen} of 10 froze without giving way");
+    let stuck = checks::corridors_never_jam::<Orca>(false, (200.0, 40.0));
+    assert!(stuck >= 5, "only {stuck} of 10 froze without giving way");
 }

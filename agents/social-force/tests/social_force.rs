@@ -81,22 +81,8 @@ fn without_giving_way_the_door_jams() {
 /// with 8 px everywhere, one walker of the pair never got into the 40 px one in 7 of 10 draws.
 #[test]
 fn counterflow_through_a_corridor_never_jams() {
-    for (length, width) in [(200.0, 40.0), (300.0, 45.0), (100.0, 55.0)] {
-        for seed in 0..10 {
-            let r = checks::corridor_counterflow::<SocialForce>(seed, length, width, true, 2400);
-            assert!(r.arrived.iter().all(Option::is_some), "{length} x {width}, seed {seed}: {:?}", r.arrived);
-            assert!(r.min_pair >= 20.0, "{length} x {width}, seed {seed}: closest approach {}", r.min_pair);
-        }
-    }
-    let jammed = (0..10)
-        .filter(|&seed| {
-            checks::corridor_counterflow::<SocialForce>(seed, 100.0, 55.0, false, 2400)
-                .arrived
-                .iter()
-                .any(Option::is_none)
-        })
-        .count();
-    assert!(jammed >= 5, "only {jammed} of 10 jammed without giving way");
+    let stuck = checks::corridors_never_jam::<SocialForce>(true, (100.0, 55.0));
+    assert!(stuck >= 5, "only {stuck} of 10 jammed without giving way");
 }
 
 /// The route margin: 8 px where the narrowest door leaves a 14 px band with it (the three rooms),

@@ -389,4 +389,30 @@ pub mod checks {
         ];
         run(&map, &mut bodies, ticks, 15.0)
     }
+
+    /// [`corridor_counterflow`] with giving way through corridors of 200 x 40, 300 x 45 and
+    /// 100 x 55 px, 10 draws each: both walkers arrive within 40 s, and when `no_contact` they
+    /// never touch. Returns how many of 10 draws through `without` (length, width) leave someone
+    /// short of their goal when the walkers do not give way.
+    ///
+    /// # Panics
+    /// When a draw with giving way breaks one of those, naming it.
+    pub fn corridors_never_jam<A: Agent + 'static>(no_contact: bool, without: (f64, f64)) -> usize {
+        for (length, width) in [(200.0, 40.0), (300.0, 45.0), (100.0, 55.0)] {
+            for seed in 0..10 {
+                let r = corridor_counterflow::<A>(seed, length, width, true, 2400);
+                assert!(r.arrived.iter().all(Option::is_some), "{length} x {width}, seed {seed}: {:?}", r.arrived);
+                assert!(
+                    !no_contact || r.min_pair >= 20.0,
+                    "{length} x {width}, seed {seed}: closest approach {}",
+                    r.min_pair
+                );
+            }
+        }
+        (0..10)
+            .filter(|&seed| {
+                corridor_counterflow::<A>(seed, without.0, without.1, false, 2400).arrived.iter().any(Option::is_none)
+            })
+            .count()
+    }
 }
