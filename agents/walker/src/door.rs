@@ -239,7 +239,7 @@ impl Doors {
 
     /// Whether a walker at `pos` (with id `id`, for ties) whose `route` starts where it stands
     /// must wait before the door it enters next, and where: `None` to go on.
-    pub fn wait(&self, id: u32, pos: P2, route: &[P2], others: &[Neighbour]) -> Option<Wait> {
+    fn wait(&self, id: u32, pos: P2, route: &[P2], others: &[Neighbour]) -> Option<Wait> {
         let door = *self.next_on(route)?;
         if door.holds(pos, self.radius) {
             return None;
@@ -274,7 +274,7 @@ impl Doors {
             return None;
         }
         let face = if s > 0.0 { a0 } else { a1 };
-        Some(Wait { door, axis, gap: (face - pa) * s, hold: self.radius + HOLD_BEYOND_RADIUS })
+        Some(Wait { axis, gap: (face - pa) * s, hold: self.radius + HOLD_BEYOND_RADIUS })
     }
 
     /// The velocity (px/tick) to take instead of the route's while giving way, or `None` to go
@@ -290,18 +290,16 @@ impl Doors {
     }
 }
 
-/// Giving way at a door: which door, and how far from it to wait.
+/// Giving way at a door: which way it is crossed, and how far from it to wait.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Wait {
-    /// The door.
-    pub door: Door,
+struct Wait {
     /// Unit vector of the crossing direction (into the door from the waiting side).
-    pub axis: P2,
+    axis: P2,
     /// Distance (px, along the axis) from the centre to the door's near face.
-    pub gap: f64,
+    gap: f64,
     /// Distance from the face (px, along the axis) at which to wait: the radius plus
     /// [`HOLD_BEYOND_RADIUS`].
-    pub hold: f64,
+    hold: f64,
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ pub mod scene;
 pub mod testing;
 pub mod unicycle;
 
-pub use door::{Doors, Wait};
+pub use door::Doors;
 pub use error::SetupError;
 pub use goal::{Goals, Intent};
 pub use params::Params;
