@@ -54,6 +54,25 @@ pub fn three_rooms() -> (f64, f64, Vec<Rect>) {
     (world::WIDTH, world::HEIGHT, world::WALLS.iter().map(|&[x, y, w, h]| Rect::from_xywh(x, y, w, h)).collect())
 }
 
+/// A segment from `a` to `b` prepared for testing against many walls.
+#[derive(Debug, Clone, Copy)]
+pub struct SegmentRay {
+    ray: Ray,
+    lo: P2,
+    hi: P2,
+}
+
+impl SegmentRay {
+    /// The segment from `a` to `b`.
+    pub fn new(a: P2, b: P2) -> Self {
+        Self {
+            ray: Ray::new(Vector::new(a.x, a.y), Vector::new(b.x - a.x, b.y - a.y)),
+            lo: P2::new(a.x.min(b.x), a.y.min(b.y)),
+            hi: P2::new(a.x.max(b.x), a.y.max(b.y)),
+        }
+    }
+}
+
 /// The static map as the planner sees it: walls grown by a clearance, and bounds shrunk by it.
 ///
 /// Growing a rectangle by `c` (square corners) contains its Minkowski sum with a disc of radius `c`,
@@ -102,12 +121,16 @@ impl Obstacles {
         if !self.point_free(a) || !self.point_free(b) {
             return false;
         }
-        let (lo, hi) = (P2::new(a.x.min(b.x), a.y.min(b.y)), P2::new(a.x.max(b.x), a.y.max(b.y)));
-        let ray = Ray::new(Vector::new(a.x, a.y), Vector::new(b.x - a.x, b.y - a.y));
-        self.inflated.iter().zip(&self.aabbs).all(|(w, aabb)| {
-            let apart = hi.x < w.min.x || lo.x > w.max.x || hi.y < w.min.y || lo.y > w.max.y;
-            apart || !aabb.intersects_local_ray(&ray, 1.0)
-        })
+        let ray = SegmentRay::new(a, b);
+        (0..self.inflated.len()).all(|i| !self.wall_blocks(i, &ray))
+    }
+
+    /// True when grown wall `i` cuts the segment of `ray`: the test [`Obstacles::segment_free`]
+    /// makes of every wall, so a broad phase that asks it of fewer walls gets the same answer.
+    pub fn wall_blocks(&self, i: usize, ray: &SegmentRay) -> bool {
+        let (w, aabb) = (&self.inflated[i], &self.aabbs[i]);
+        let apart = ray.hi.x < w.min.x || ray.lo.x > w.max.x || ray.hi.y < w.min.y || ray.lo.y > w.max.y;
+        !apart && aabb.intersects_local_ray(&ray.ray, 1.0)
     }
 
     /// The free point nearest to `p` (approximately: pushed out through the nearest faces), if any

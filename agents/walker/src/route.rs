@@ -1,11 +1,13 @@
 //! Routing through the passages on `sds-planning`'s visibility graph: the shortest centre path
 //! around walls grown by the radius plus a margin, replanned from wherever the walker stands.
 //!
-//! Replanning every tick costs a few dozen segment tests on a three-wall map and means a walker
-//! pushed aside by its avoidance model never follows a stale path.
+//! Replanning every tick means a walker pushed aside by its avoidance model never follows a stale
+//! path. It costs a few dozen segment tests on a three-wall map; on a map of hundreds of walls the
+//! prepared graph (`sds_planning::visibility::VisibilityGraph`) keeps it to the start's and the
+//! goal's sight lines, each against the walls of the cells it crosses.
 
 use sds_planning::geometry::path_length;
-use sds_planning::visibility::shortest_path;
+use sds_planning::visibility::VisibilityGraph;
 use sds_planning::{Obstacles, P2, Rect};
 use sds_sdk::StaticMap;
 
@@ -13,6 +15,7 @@ use sds_sdk::StaticMap;
 #[derive(Debug, Clone)]
 pub struct Router {
     obstacles: Obstacles,
+    graph: VisibilityGraph,
 }
 
 impl Router {
@@ -20,7 +23,9 @@ impl Router {
     pub fn new(map: &StaticMap, clearance: f64) -> Self {
         let walls =
             map.walls.iter().map(|w| Rect { min: P2::new(w.min.x, w.min.y), max: P2::new(w.max.x, w.max.y) }).collect();
-        Self { obstacles: Obstacles::new(map.width, map.height, walls, clearance) }
+        let obstacles = Obstacles::new(map.width, map.height, walls, clearance);
+        let graph = VisibilityGraph::new(&obstacles);
+        Self { obstacles, graph }
     }
 
     /// The grown map the routes avoid.
@@ -39,7 +44,7 @@ impl Router {
     pub fn path(&self, from: P2, target: P2) -> Option<Vec<P2>> {
         let start = self.endpoint(from)?;
         let goal = self.endpoint(target)?;
-        let mut path = shortest_path(&self.obstacles, start, goal)?;
+        let mut path = self.graph.shortest_path(start, goal)?;
         if start != from {
             path.insert(0, from);
         }
