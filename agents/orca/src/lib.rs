@@ -13,17 +13,19 @@
 //! (px, default 150), `max_neighbours` (default 10), `margin` (px added to everyone's radius,
 //! default 0.5), `responsibility` (share of avoidance taken against live agents, default 0.5;
 //! ghosts never react, so against them it is always 1), `give_way` (`true` or `false`, default
-//! `true`: wait at a single-file door for whoever is coming through, `sds_walker::door`).
+//! `true`: wait at a single-file door for whoever is coming through, `sds_walker::door`),
+//! `keep_clear` (`true` or `false`, default `true`: never step into someone,
+//! `sds_walker::unicycle::keep_clear`).
 
 use std::borrow::Cow;
 
 use dodgy_2d::{Agent as OrcaDisc, AvoidanceOptions, Obstacle, Vec2 as V};
 use sds_sdk::{Action, Agent, AgentInfo, Config, Observation};
 use sds_walker::scene::own_velocity;
-use sds_walker::{P2, Params, SetupError, Tracker, Walker, neighbours};
+use sds_walker::{Neighbour, P2, Params, SetupError, Tracker, Walker, neighbours};
 
 /// The parameter keys the agent accepts.
-pub const PARAMS: [&str; 8] = [
+pub const PARAMS: [&str; 9] = [
     "speed",
     "time_horizon",
     "obstacle_horizon",
@@ -32,6 +34,7 @@ pub const PARAMS: [&str; 8] = [
     "margin",
     "responsibility",
     "give_way",
+    "keep_clear",
 ];
 
 /// ORCA's settings in simulator units.
@@ -85,7 +88,7 @@ impl Orca {
     pub fn new(config: &Config) -> Result<Self, SetupError> {
         let params = Params::new(&config.params, &PARAMS)?;
         let cfg = OrcaConfig::from_params(&params)?;
-        let walker = Walker::new(config, cfg.speed, sds_walker::ROUTE_MARGIN, params.flag("give_way", true)?)?;
+        let walker = Walker::new(config, &params, cfg.speed, sds_walker::ROUTE_MARGIN)?;
         let (w, h) = (config.map.width as f32, config.map.height as f32);
         // dodgy_2d keeps agents out of counter-clockwise loops and inside clockwise ones.
         let mut obstacles: Vec<Cow<'static, Obstacle>> = config
@@ -110,9 +113,8 @@ impl Orca {
     }
 
     /// The ORCA velocity for this observation (px/tick), before the unicycle.
-    pub fn orca_velocity(&mut self, obs: &Observation) -> P2 {
-        let others = neighbours(obs);
-        let preferred = self.walker.preferred_velocity(obs, &others);
+    pub fn orca_velocity(&mut self, obs: &Observation, others: &[Neighbour]) -> P2 {
+        let preferred = self.walker.preferred_velocity(obs, others);
         let pos = P2::new(obs.pose.x, obs.pose.y);
         let me = OrcaDisc {
             position: v(pos),
@@ -148,9 +150,9 @@ impl Orca {
 
     /// The action for this observation.
     pub fn decide(&mut self, obs: &Observation) -> (f64, f64) {
-        let want = self.orca_velocity(obs);
-        let pos = P2::new(obs.pose.x, obs.pose.y);
-        self.tracker.track(pos, obs.pose.theta, want, &self.walker.guard)
+        let others = neighbours(obs);
+        let want = self.orca_velocity(obs, &others);
+        self.walker.act(&self.tracker, obs, want, &others)
     }
 }
 

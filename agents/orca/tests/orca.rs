@@ -14,7 +14,7 @@ fn every_room_reaches_every_gem_through_the_passages() {
 #[test]
 fn bad_goals_and_params_are_init_errors_naming_the_field() {
     checks::bad_goals_and_params_are_init_errors::<Orca>(
-        "speed, time_horizon, obstacle_horizon, neighbour_distance, max_neighbours, margin, responsibility, give_way",
+        "speed, time_horizon, obstacle_horizon, neighbour_distance, max_neighbours, margin, responsibility, give_way, keep_clear",
     );
 }
 
@@ -39,10 +39,11 @@ proptest! {
 
 /// Counterflow through a 50 px passage, one to three walkers from each side, 20 draws of spots and
 /// headings each: giving way at the door, everyone arrives within 20 s and keeps off the walls
-/// (without it, 3 of the 20 three-a-side draws froze for the whole 30 s when this was written).
+/// (without it, 3 of the 20 three-a-side draws froze for the whole 30 s when this was written),
+/// and keeping clear nobody touches (without it, 6 of the 60 draws did).
 #[test]
 fn counterflow_through_a_door_never_jams() {
-    checks::counterflow_through_a_door_never_jams::<Orca>(1200, false);
+    checks::counterflow_through_a_door_never_jams::<Orca>(1200, true);
 }
 
 /// A map that is not the three rooms: two walkers meet in a corridor between two open halves of
@@ -52,4 +53,25 @@ fn counterflow_through_a_door_never_jams() {
 fn counterflow_through_a_corridor_never_jams() {
     let stuck = checks::corridors_never_jam::<Orca>(false, (200.0, 40.0));
     assert!(stuck >= 5, "only {stuck} of 10 froze without giving way");
+}
+
+/// Someone stands beside the west passage's mouth (as the robot does while it waits) and one to
+/// three walkers a side cross through it, 20 draws each: keeping clear, no walker ever touches
+/// anyone, and no fewer arrive (without it, 12 of the 60 draws had a contact when this was written).
+#[test]
+fn never_walks_into_someone_standing_by_a_door() {
+    let touched = checks::never_walks_into_someone_standing_by_a_door::<Orca>();
+    assert!(touched >= 6, "only {touched} of 60 draws touch without keeping clear");
+}
+
+/// A map of many walls (`checks::forest`, 121 pillars): four walkers cross it corner to corner at
+/// once and arrive within a minute (about 28 s when this was written), never touching a pillar or
+/// each other. Routing there used to run out of fuel on the first tick inside wasm.
+#[test]
+fn walkers_cross_a_forest_of_pillars() {
+    let r = checks::across_a_forest::<Orca>(3600);
+    assert!(r.actions_ok);
+    assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
+    assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+    assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
 }

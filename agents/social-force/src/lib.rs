@@ -21,7 +21,8 @@
 //! `speed` (v0, px/tick, default 1.12 = 1.34 m/s), `tau` (s, 0.5), `a` (A/m, m/s^2, 25),
 //! `b` (B, m, 0.08), `k` (k/m, 1/s^2, 1500), `lambda` (0.5), `noise` (m/s^2, 0.1), `bias` (0.3, the
 //! sideways share of the push from someone ahead), `margin` (px added to r_ij, 2), `give_way`
-//! (default `true`: wait at a single-file door for whoever is coming through, `sds_walker::door`).
+//! (default `true`: wait at a single-file door for whoever is coming through, `sds_walker::door`),
+//! `keep_clear` (default `true`: never step into someone, `sds_walker::unicycle::keep_clear`).
 
 use sds_sdk::kernel::SplitMix64;
 use sds_sdk::{Action, Agent, AgentInfo, Config, Observation};
@@ -35,7 +36,8 @@ pub const PX_PER_M: f64 = 50.0;
 pub const TICKS_PER_S: f64 = 60.0;
 
 /// The parameter keys the agent accepts.
-pub const PARAMS: [&str; 10] = ["speed", "tau", "a", "b", "k", "lambda", "noise", "bias", "margin", "give_way"];
+pub const PARAMS: [&str; 11] =
+    ["speed", "tau", "a", "b", "k", "lambda", "noise", "bias", "margin", "give_way", "keep_clear"];
 
 /// Route clearance beyond the radius, px, where the map leaves room for it.
 const SF_ROUTE_MARGIN: f64 = 8.0;
@@ -121,7 +123,7 @@ impl SocialForce {
         // But in a door of 40 px, 8 px leaves a band of 4 px that a walker pushed off at the mouth
         // sways before and never regains, so a map with such doors gets a smaller margin.
         let margin = route_margin(&config.map, config.radius);
-        let walker = Walker::new(config, cfg.speed, margin, params.flag("give_way", true)?)?;
+        let walker = Walker::new(config, &params, cfg.speed, margin)?;
         Ok(Self {
             walker,
             cfg,
@@ -184,13 +186,12 @@ impl SocialForce {
     }
 
     /// The velocity the model wants after this tick (px/tick), before the unicycle.
-    pub fn model_velocity(&mut self, obs: &Observation) -> P2 {
-        let others = neighbours(obs);
-        let desired = self.walker.preferred_velocity(obs, &others);
+    pub fn model_velocity(&mut self, obs: &Observation, others: &[Neighbour]) -> P2 {
+        let desired = self.walker.preferred_velocity(obs, others);
         let pos = P2::new(obs.pose.x, obs.pose.y);
         let cap = 1.3 * self.cfg.speed;
         let mut v = self.vel.unwrap_or_else(|| own_velocity(obs));
-        let (mut p, mut moved, mut step) = (pos, others.clone(), P2::default());
+        let (mut p, mut moved, mut step) = (pos, others.to_vec(), P2::default());
         let h = 1.0 / SUBSTEPS as f64;
         // Explicit Euler over a whole tick overshoots the 4 px range B when two walkers close
         // at 2-3 px/tick; sub-steps (the others moving at their estimated velocities) keep the
@@ -217,9 +218,9 @@ impl SocialForce {
 
     /// The action for this observation.
     pub fn decide(&mut self, obs: &Observation) -> (f64, f64) {
-        let want = self.model_velocity(obs);
-        let pos = P2::new(obs.pose.x, obs.pose.y);
-        self.tracker.track(pos, obs.pose.theta, want, &self.walker.guard)
+        let others = neighbours(obs);
+        let want = self.model_velocity(obs, &others);
+        self.walker.act(&self.tracker, obs, want, &others)
     }
 }
 

@@ -14,7 +14,7 @@ fn every_room_reaches_every_gem_through_the_passages() {
 #[test]
 fn bad_goals_and_params_are_init_errors_naming_the_field() {
     checks::bad_goals_and_params_are_init_errors::<SocialForce>(
-        "speed, tau, a, b, k, lambda, noise, bias, margin, give_way",
+        "speed, tau, a, b, k, lambda, noise, bias, margin, give_way, keep_clear",
     );
 }
 
@@ -67,7 +67,7 @@ fn counterflow_through_a_door_never_jams() {
 fn without_giving_way_the_door_jams() {
     let jammed = (0..20)
         .filter(|&seed| {
-            let r = checks::door_counterflow::<SocialForce>(seed, 3, false, 1800);
+            let r = checks::door_counterflow::<SocialForce>(seed, 3, &[("give_way", "false")], 1800);
             r.arrived.iter().any(Option::is_none)
         })
         .count();
@@ -105,4 +105,25 @@ fn the_route_margin_shrinks_only_for_narrow_doors() {
     assert_eq!(sds_social_force::route_margin(&corridor(40.0), 10.0), 3.0);
     assert_eq!(sds_social_force::route_margin(&corridor(45.0), 10.0), 5.5);
     assert_eq!(sds_social_force::route_margin(&corridor(25.0), 10.0), 0.0);
+}
+
+/// Someone stands beside the west passage's mouth (as the robot does while it waits) and one to
+/// three walkers a side cross through it, 20 draws each: keeping clear, no walker ever touches
+/// anyone, and no fewer arrive (social force keeps off a standing body by itself here: none of the 60 draws touched without it when this was written).
+#[test]
+fn never_walks_into_someone_standing_by_a_door() {
+    let touched = checks::never_walks_into_someone_standing_by_a_door::<SocialForce>();
+    println!("without keeping clear, {touched} of 60 draws touch");
+}
+
+/// A map of many walls (`checks::forest`, 121 pillars): four walkers cross it corner to corner at
+/// once and arrive within a minute (about 42 s when this was written), never touching a pillar or
+/// each other. Routing there used to run out of fuel on the first tick inside wasm.
+#[test]
+fn walkers_cross_a_forest_of_pillars() {
+    let r = checks::across_a_forest::<SocialForce>(3600);
+    assert!(r.actions_ok);
+    assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
+    assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+    assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
 }

@@ -50,12 +50,19 @@ pub struct Walker {
     pub doors: Option<Doors>,
     /// The agent's id, which breaks ties at a door.
     pub id: u32,
+    /// Whether the walker's own step may never end in someone's way (`keep_clear`, on by
+    /// default; [`unicycle::keep_clear`]).
+    pub keep_clear: bool,
 }
 
 impl Walker {
     /// Builds the shared part of a walker from its configuration, refusing goals it cannot reach.
-    /// `give_way` turns on waiting at doors for people coming through ([`door`]).
-    pub fn new(config: &Config, speed: f64, route_margin: f64, give_way: bool) -> Result<Self, SetupError> {
+    /// It reads the manners both models share from `params`: `give_way` (wait at doors for people
+    /// coming through, [`door`]) and `keep_clear` (never step into someone,
+    /// [`unicycle::keep_clear`]), both `true` unless set to `false`.
+    pub fn new(config: &Config, params: &Params, speed: f64, route_margin: f64) -> Result<Self, SetupError> {
+        let give_way = params.flag("give_way", true)?;
+        let keep_clear = params.flag("keep_clear", true)?;
         if let Kinematics::Grid(_) = config.kinematics {
             return Err(SetupError::Grid);
         }
@@ -64,7 +71,7 @@ impl Walker {
         let guard = WallGuard::new(&config.map, radius);
         let goals = Goals::new(config, &router)?;
         let doors = give_way.then(|| Doors::new(&config.map, radius));
-        Ok(Self { speed, radius, goals, router, guard, doors, id: config.id })
+        Ok(Self { speed, radius, goals, router, guard, doors, id: config.id, keep_clear })
     }
 
     /// The velocity (px/tick) the walker wants before its avoidance model: along the route to its
@@ -92,6 +99,18 @@ impl Walker {
                 let ramp = ((remaining - stop_within) / ARRIVAL).clamp(0.0, 1.0);
                 to * (self.speed * ramp / len)
             }
+        }
+    }
+
+    /// The action that realises the model's velocity `want` (px/tick) through `tracker`: never
+    /// into a wall, and with `keep_clear` never a step into someone among `others`.
+    pub fn act(&self, tracker: &Tracker, obs: &Observation, want: P2, others: &[Neighbour]) -> (f64, f64) {
+        let pos = P2::new(obs.pose.x, obs.pose.y);
+        let (v_p, v_r) = tracker.track(pos, obs.pose.theta, want, &self.guard);
+        if self.keep_clear {
+            (unicycle::keep_clear(pos, obs.pose.theta, self.radius, v_p, others), v_r)
+        } else {
+            (v_p, v_r)
         }
     }
 }

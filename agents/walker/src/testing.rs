@@ -306,12 +306,25 @@ pub mod checks {
 
     /// Counterflow through the west passage of the three rooms: `per_side` walkers of type `A`
     /// below it walk to the north room and `per_side` above it walk to the west room, from
-    /// spots and headings drawn from `seed`, with `give_way` as given, for at most `ticks`.
-    pub fn door_counterflow<A: Agent + 'static>(seed: u64, per_side: usize, give_way: bool, ticks: u64) -> Report {
+    /// spots and headings drawn from `seed`, with parameters `params` (such as `give_way`), for
+    /// at most `ticks`.
+    pub fn door_counterflow<A: Agent + 'static>(
+        seed: u64,
+        per_side: usize,
+        params: &[(&str, &str)],
+        ticks: u64,
+    ) -> Report {
+        let mut bodies = door_walkers::<A>(&mut sds_sdk::kernel::SplitMix64::new(seed), seed, per_side, params);
+        run(&three_rooms(), &mut bodies, ticks, 15.0)
+    }
+
+    fn door_walkers<A: Agent + 'static>(
+        rng: &mut sds_sdk::kernel::SplitMix64,
+        seed: u64,
+        per_side: usize,
+        params: &[(&str, &str)],
+    ) -> Vec<Body> {
         let map = three_rooms();
-        let flag = give_way.to_string();
-        let params = [("give_way", flag.as_str())];
-        let mut rng = sds_sdk::kernel::SplitMix64::new(seed);
         let mut bodies = Vec::new();
         for i in 0..2 * per_side {
             let north = i % 2 == 1;
@@ -324,10 +337,52 @@ pub mod checks {
             } else {
                 (290.0 - depth, (100.0 + 80.0 * k, 500.0), 90.0)
             };
-            let cfg = config(i as u32, map.clone(), goal(GoalKind::Point, Some(target)), &params, seed * 31 + i as u64);
+            let cfg = config(i as u32, map.clone(), goal(GoalKind::Point, Some(target)), params, seed * 31 + i as u64);
             bodies.push(body::<A>(cfg, Pose { x, y, theta: theta + 40.0 * rng.signed() }));
         }
-        run(&map, &mut bodies, ticks, 15.0)
+        bodies
+    }
+
+    /// [`door_counterflow`] with someone standing beside the passage's north mouth, as a robot
+    /// waits by a door: a body that never acts, at a spot drawn from `seed` 0-25 px beyond either
+    /// side of the mouth and 12-35 px from the wall (so it narrows the way in without closing it).
+    pub fn door_past_someone_standing<A: Agent + 'static>(
+        seed: u64,
+        per_side: usize,
+        params: &[(&str, &str)],
+        ticks: u64,
+    ) -> Report {
+        let mut rng = sds_sdk::kernel::SplitMix64::new(seed);
+        let mut bodies = door_walkers::<A>(&mut rng, seed, per_side, params);
+        let beside = 12.5 * (rng.signed() + 1.0);
+        let x = if rng.signed() < 0.0 { 240.0 - beside } else { 290.0 + beside };
+        let y = 310.0 + 10.0 + 12.0 + 11.5 * (rng.signed() + 1.0);
+        let still: super::Policy = Box::new(|_| (0.0, 0.0));
+        let pose = Pose { x, y, theta: 180.0 * rng.signed() };
+        bodies.push(Body { policy: still, goal: goal(GoalKind::Isolate, None), pose, last: None, arrived: None });
+        run(&three_rooms(), &mut bodies, ticks, 15.0)
+    }
+
+    /// [`door_past_someone_standing`] with one to three walkers a side, 20 draws each: keeping
+    /// clear, nobody ever touches, and as many walkers arrive within 30 s as without it. Returns in
+    /// how many of the 60 draws someone touches when the walkers do not keep clear.
+    ///
+    /// # Panics
+    /// When a draw keeping clear has a contact, or fewer walkers arrive keeping clear.
+    pub fn never_walks_into_someone_standing_by_a_door<A: Agent + 'static>() -> usize {
+        let (mut touched, mut arrived, mut arrived_without) = (0, 0, 0);
+        for per_side in 1..=3 {
+            for seed in 0..20 {
+                let r = door_past_someone_standing::<A>(seed, per_side, &[], 1800);
+                assert!(r.min_pair >= 20.0, "{per_side} a side, seed {seed}: closest approach {}", r.min_pair);
+                let without = door_past_someone_standing::<A>(seed, per_side, &[("keep_clear", "false")], 1800);
+                touched += usize::from(without.min_pair < 20.0);
+                arrived += r.arrived.iter().filter(|a| a.is_some()).count();
+                arrived_without += without.arrived.iter().filter(|a| a.is_some()).count();
+            }
+        }
+        assert!(arrived >= arrived_without, "{arrived} arrived keeping clear, {arrived_without} without");
+        touched
     }
 
     /// [`door_counterflow`] with giving way, one to three walkers a side, 20 draws each: everyone
@@ -338,7 +393,7 @@ pub mod checks {
     pub fn counterflow_through_a_door_never_jams<A: Agent + 'static>(ticks: u64, no_contact: bool) {
         for per_side in 1..=3 {
             for seed in 0..20 {
-                let r = door_counterflow::<A>(seed, per_side, true, ticks);
+                let r = door_counterflow::<A>(seed, per_side, &[("give_way", "true")], ticks);
                 assert!(r.arrived.iter().all(Option::is_some), "{per_side} a side, seed {seed}: {:?}", r.arrived);
                 assert!(r.min_wall_gap >= 0.0, "{per_side} a side, seed {seed}: wall gap {}", r.min_wall_gap);
                 assert!(
@@ -348,6 +403,40 @@ pub mod checks {
                 );
             }
         }
+    }
+
+    /// A map that is not the three rooms and has many walls: a forest of 11 x 11 pillars, 10 px
+    /// square with 40 px between them, filling the world but for a 35 px border.
+    pub fn forest() -> StaticMap {
+        let walls = (0..121)
+            .map(|k| {
+                let (x, y) = (45.0 + (k % 11) as f64 * 50.0, 45.0 + (k / 11) as f64 * 50.0);
+                Rect { min: Vec2::new(x, y), max: Vec2::new(x + 10.0, y + 10.0) }
+            })
+            .collect();
+        StaticMap { width: 600.0, height: 600.0, walls, gems: vec![], rooms: vec![] }
+    }
+
+    /// Across [`forest`] from corner to corner, four walkers of type `A` at once (two along each
+    /// diagonal, from opposite ends), for at most `ticks`.
+    pub fn across_a_forest<A: Agent + 'static>(ticks: u64) -> Report {
+        let map = forest();
+        let trips = [
+            ((20.0, 20.0), (580.0, 580.0)),
+            ((580.0, 580.0), (20.0, 20.0)),
+            ((580.0, 20.0), (20.0, 580.0)),
+            ((20.0, 580.0), (580.0, 20.0)),
+        ];
+        let mut bodies: Vec<Body> = trips
+            .iter()
+            .enumerate()
+            .map(|(i, &(from, to))| {
+                let cfg = config(i as u32, map.clone(), goal(GoalKind::Point, Some(to)), &[], i as u64 + 1);
+                let theta = (to.1 - from.1).atan2(to.0 - from.0).to_degrees();
+                body::<A>(cfg, Pose { x: from.0, y: from.1, theta })
+            })
+            .collect();
+        run(&map, &mut bodies, ticks, 15.0)
     }
 
     /// Two walkers of type `A` meeting in a corridor `width` px wide and `length` px long between

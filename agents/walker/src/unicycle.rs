@@ -9,10 +9,40 @@
 use sds_planning::{Obstacles, P2, Rect};
 use sds_sdk::{ACTION_LIMIT, StaticMap, wrap_degrees};
 
-use crate::scene::heading_vector;
+use crate::scene::{Neighbour, heading_vector};
 
 /// Gap in pixels the guard keeps between the disc and any wall.
 pub const WALL_GAP: f64 = 0.5;
+
+/// Gap in pixels [`keep_clear`] keeps between the disc and where anyone else will be.
+pub const PEOPLE_GAP: f64 = 0.5;
+
+/// The steps a guard tries, as fractions of the wanted `v_p`: the first that passes is taken.
+const FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.0];
+
+/// `v_p`, or the largest fraction of it (down to standing still) whose step does not end closer
+/// than [`PEOPLE_GAP`] to anyone in `others` where they will be a tick later at their estimated
+/// velocity, unless standing still would leave them closer still.
+///
+/// Neither model keeps this by itself on a unicycle: ORCA's collision-free velocity is holonomic,
+/// and the tracker realises only its projection on the heading, which may cut into the velocity
+/// obstacle; ORCA also leaves half of the avoidance to the other, who may be standing or may not
+/// run ORCA. Social force is a force, so a strong pull to the goal overcomes the push from
+/// someone standing in the way. People do not walk into each other, and a walker that did would
+/// make the robot's contacts (the figure the crowds exist to measure) partly the crowd's fault
+/// in a way no person is. Someone walking into a walker that stands is not stopped by this.
+pub fn keep_clear(pos: P2, theta: f64, radius: f64, v_p: f64, others: &[Neighbour]) -> f64 {
+    let dir = heading_vector(theta);
+    let ok = |v: f64| {
+        others.iter().all(|o| {
+            let there = o.pos + o.vel;
+            let reach = radius + o.radius;
+            let after = (pos + dir * v).distance(there) - reach;
+            after >= PEOPLE_GAP || after >= pos.distance(there) - reach
+        })
+    };
+    FRACTIONS.into_iter().map(|k| v_p * k).find(|&v| ok(v)).unwrap_or(0.0)
+}
 
 /// How a walker turns a wanted velocity into `(v_p, v_r)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,7 +126,7 @@ impl WallGuard {
         };
         // Checking the end point suffices: a tick moves at most 2 px, less than any wall is thick
         // in the bundled maps, and the simulator's swept test stops a disc at the wall anyway.
-        [1.0, 0.5, 0.25, 0.0].into_iter().map(|k| v_p * k).find(|&v| ok(v)).unwrap_or(0.0)
+        FRACTIONS.into_iter().map(|k| v_p * k).find(|&v| ok(v)).unwrap_or(0.0)
     }
 }
 
@@ -134,7 +164,56 @@ mod tests {
         assert_eq!(g.limit(P2::new(200.0, 100.0), 0.0, 2.0), 2.0);
     }
 
+    fn someone(x: f64, y: f64, vx: f64, vy: f64) -> Neighbour {
+        Neighbour { id: 1, pos: P2::new(x, y), vel: P2::new(vx, vy), radius: 10.0, ghost: false }
+    }
+
+    #[test]
+    fn keeping_clear_shortens_only_steps_into_someone() {
+        let at = P2::new(100.0, 100.0);
+        let check = |others: &[Neighbour], theta: f64, v_p: f64, expected: f64| {
+            assert_eq!(keep_clear(at, theta, 10.0, v_p, others), expected, "{others:?} theta {theta} v_p {v_p}");
+        };
+        // Standing 22 px ahead: a 2 px step would end 0 px from them, half of it leaves 1 px.
+        check(&[someone(122.0, 100.0, 0.0, 0.0)], 0.0, 2.0, 1.0);
+        // 21 px ahead: only a quarter step keeps the 0.5 px gap.
+        check(&[someone(121.0, 100.0, 0.0, 0.0)], 0.0, 2.0, 0.5);
+        // Walking away at the walker's speed: the gap stays, the full step is taken.
+        check(&[someone(121.0, 100.0, 2.0, 0.0)], 0.0, 2.0, 2.0);
+        // Coming at it to within 20 px: any step forward is worse than standing, so it stands.
+        check(&[someone(122.0, 100.0, -2.0, 0.0)], 0.0, 1.0, 0.0);
+        // Behind, beside and far away hold nobody back; neither does backing away.
+        check(&[someone(80.0, 100.0, 0.0, 0.0)], 0.0, 2.0, 2.0);
+        check(&[someone(100.0, 121.0, 0.0, 0.0)], 0.0, 2.0, 2.0);
+        check(&[someone(400.0, 100.0, -2.0, 0.0)], 0.0, 2.0, 2.0);
+        check(&[someone(121.0, 100.0, 0.0, 0.0)], 0.0, -0.5, -0.5);
+        // Already touching: a step that opens the gap is taken, one that closes it is not.
+        check(&[someone(115.0, 100.0, 0.0, 0.0)], 180.0, 1.0, 1.0);
+        check(&[someone(115.0, 100.0, 0.0, 0.0)], 0.0, 1.0, 0.0);
+        // The nearest constraint decides among several.
+        check(
+            &[someone(80.0, 100.0, 0.0, 0.0), someone(121.0, 100.0, 0.0, 0.0), someone(122.0, 100.0, 0.0, 0.0)],
+            0.0,
+            2.0,
+            0.5,
+        );
+    }
+
     proptest! {
+        #[test]
+        fn a_step_kept_clear_never_ends_in_someone_it_could_have_kept_off(
+            theta in -180.0..180.0f64, v_p in -0.5..2.0f64,
+            x in 70.0..130.0f64, y in 70.0..130.0f64, vx in -2.0..2.0f64, vy in -2.0..2.0f64,
+        ) {
+            let at = P2::new(100.0, 100.0);
+            let o = someone(x, y, vx, vy);
+            let v = keep_clear(at, theta, 10.0, v_p, &[o]);
+            prop_assert!(v.abs() <= v_p.abs() && v * v_p >= 0.0);
+            let there = o.pos + o.vel;
+            let after = (at + heading_vector(theta) * v).distance(there) - 20.0;
+            prop_assert!(after >= PEOPLE_GAP || after >= at.distance(there) - 20.0 - 1e-12, "gap {after}");
+        }
+
         #[test]
         fn actions_are_finite_in_bounds_and_keep_out_of_walls(
             x in 11.0..589.0f64, y in 11.0..589.0f64, theta in -180.0..180.0f64,
