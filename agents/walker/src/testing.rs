@@ -215,9 +215,9 @@ pub mod checks {
         assert_eq!(got.as_deref(), Some(want));
     }
 
-    /// Goals outside the world, inside a wall or unreachable, parameters out of range or unknown,
-    /// and a gem the map lacks are `init` errors naming the field; `known` lists the model's
-    /// parameters as its unknown-parameter error does.
+    /// Goals outside the world, inside a wall or unreachable, parameters out of range, unknown or
+    /// not a flag where a flag is read, and a gem the map lacks are `init` errors naming the
+    /// field; `known` lists the model's parameters as its unknown-parameter error does.
     ///
     /// # Panics
     /// When an error differs from the expected text.
@@ -247,6 +247,15 @@ pub mod checks {
             "goal blue-gem: [70, 220] is unreachable from room `west`",
         );
         check_init_error::<A>(open(), GoalKind::Isolate, None, &[("speed", "3")], "params.speed: 3 is outside [0, 2]");
+        for manner in ["give_way", "keep_clear"] {
+            check_init_error::<A>(
+                open(),
+                GoalKind::Isolate,
+                None,
+                &[(manner, "yes")],
+                &format!("params.{manner}: \"yes\" is not true or false"),
+            );
+        }
         check_init_error::<A>(
             open(),
             GoalKind::Isolate,
