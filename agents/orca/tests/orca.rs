@@ -19,7 +19,7 @@ fn bad_goals_and_params_are_init_errors_naming_the_field() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
     fn head_on_in_open_space_never_touches(offset in -8.0..8.0f64, speed in 0.6..2.0f64, gap in 200.0..400.0f64) {
@@ -30,10 +30,14 @@ proptest! {
     }
 
     #[test]
-    fn a_crowd_never_ends_a_tick_in_a_wall(seed in 0u64..1000, n in 2usize..7) {
-        let r = checks::crowd::<Orca>(seed, n);
+    /// Keeping clear, nobody in the crowd touches anyone either (without it `orca` walkers
+    /// touched in 45 of 1500 such crowds when this was written).
+    #[test]
+    fn a_crowd_never_ends_a_tick_in_a_wall_or_in_someone(seed in 0u64..1000, n in 2usize..7) {
+        let r = checks::crowd::<Orca>(seed, n, &[]);
         prop_assert!(r.actions_ok);
         prop_assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+        prop_assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
     }
 }
 

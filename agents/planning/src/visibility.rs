@@ -25,7 +25,8 @@ const NUDGE: f64 = 1e-6;
 /// on a cell border, or through rounding in the cell walk, still finds it.
 const FILE_SLACK: f64 = 1e-6;
 
-/// At most this many cells a side: past that, cells would be smaller than a wall is wide anyway.
+/// At most this many cells a side, which bounds the grid's memory and the cell walk on a map of
+/// many small walls (its cells then hold a few walls each).
 const MAX_CELLS: usize = 256;
 
 /// The shortest collision-free path from `start` to `goal`, or `None` when none exists.

@@ -29,7 +29,7 @@ fn a_slow_nearly_head_on_pair_does_not_deadlock() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
     // Walking speeds, 0.7 to 1.8 m/s at 50 px/m (the published mean is 1.34): the forces reach about 5 B
@@ -46,10 +46,14 @@ proptest! {
     }
 
     #[test]
-    fn a_crowd_never_ends_a_tick_in_a_wall(seed in 0u64..1000, n in 2usize..7) {
-        let r = checks::crowd::<SocialForce>(seed, n);
+    /// Keeping clear, nobody in the crowd touches anyone either (without it `orca` walkers
+    /// touched in 45 of 1500 such crowds when this was written).
+    #[test]
+    fn a_crowd_never_ends_a_tick_in_a_wall_or_in_someone(seed in 0u64..1000, n in 2usize..7) {
+        let r = checks::crowd::<SocialForce>(seed, n, &[]);
         prop_assert!(r.actions_ok);
         prop_assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+        prop_assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
     }
 }
 

@@ -286,8 +286,8 @@ pub mod checks {
     }
 
     /// `n` walkers of type `A` with goals and headings drawn from `seed`, in the three rooms for
-    /// 10 s.
-    pub fn crowd<A: Agent + 'static>(seed: u64, n: usize) -> Report {
+    /// 10 s, with parameters `params`.
+    pub fn crowd<A: Agent + 'static>(seed: u64, n: usize, params: &[(&str, &str)]) -> Report {
         let map = three_rooms();
         let starts = [
             (60.0, 60.0),
@@ -305,7 +305,7 @@ pub mod checks {
                 let kind = kinds[(i * 7 + seed as usize) % kinds.len()];
                 let theta = ((seed * 37 + i as u64 * 101) % 360) as f64 - 180.0;
                 body::<A>(
-                    config(i as u32, map.clone(), goal(kind, None), &[], seed + i as u64),
+                    config(i as u32, map.clone(), goal(kind, None), params, seed + i as u64),
                     Pose { x: s.0, y: s.1, theta },
                 )
             })
