@@ -73,9 +73,5 @@ fn never_walks_into_someone_standing_by_a_door() {
 /// each other. Routing there used to run out of fuel on the first tick inside wasm.
 #[test]
 fn walkers_cross_a_forest_of_pillars() {
-    let r = checks::across_a_forest::<Orca>(3600);
-    assert!(r.actions_ok);
-    assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
-    assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
-    assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
+    checks::walkers_cross_a_forest::<Orca>();
 }

@@ -34,6 +34,23 @@ pub fn shortest_path(map: &Obstacles, start: P2, goal: P2) -> Option<Vec<P2>> {
     VisibilityGraph::new(map).shortest_path(start, goal)
 }
 
+/// The corners of `map`'s grown walls, each nudged out of its wall, that `free` accepts, in wall
+/// order, with the product of their outward signs along x and y (see [`VisibilityGraph`]).
+fn corners(map: &Obstacles, free: impl Fn(P2) -> bool) -> Vec<(P2, f64)> {
+    let mut out = Vec::new();
+    for w in &map.inflated {
+        for (x, sx) in [(w.min.x, -1.0), (w.max.x, 1.0)] {
+            for (y, sy) in [(w.min.y, -1.0), (w.max.y, 1.0)] {
+                let p = P2::new(x + sx * NUDGE, y + sy * NUDGE);
+                if free(p) {
+                    out.push((p, sx * sy));
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The grown walls filed by cell.
 #[derive(Debug, Clone)]
 struct WallGrid {
@@ -154,20 +171,7 @@ impl VisibilityGraph {
         let shrunk = Obstacles::new(map.width, map.height, map.walls.clone(), map.clearance - NUDGE * 0.5);
         let grid = WallGrid::new(&shrunk);
         let mut graph = Self { shrunk, grid, corners: Vec::new(), turn: Vec::new(), sight: Vec::new() };
-        let (mut corners, mut turn) = (Vec::new(), Vec::new());
-        for w in &map.inflated {
-            for (x, sx) in [(w.min.x, -1.0), (w.max.x, 1.0)] {
-                for (y, sy) in [(w.min.y, -1.0), (w.max.y, 1.0)] {
-                    let p = P2::new(x + sx * NUDGE, y + sy * NUDGE);
-                    if graph.point_free(p) {
-                        corners.push(p);
-                        turn.push(sx * sy);
-                    }
-                }
-            }
-        }
-        graph.corners = corners;
-        graph.turn = turn;
+        (graph.corners, graph.turn) = corners(map, |p| graph.point_free(p)).into_iter().unzip();
         graph.sight = (0..graph.corners.len())
             .map(|c| {
                 let from = graph.corners[c];
@@ -314,16 +318,7 @@ mod tests {
     fn plain_shortest_path(map: &Obstacles, start: P2, goal: P2) -> Option<Vec<P2>> {
         let shrunk = Obstacles::new(map.width, map.height, map.walls.clone(), map.clearance - NUDGE * 0.5);
         let mut nodes = vec![start, goal];
-        for w in &map.inflated {
-            for (x, sx) in [(w.min.x, -1.0), (w.max.x, 1.0)] {
-                for (y, sy) in [(w.min.y, -1.0), (w.max.y, 1.0)] {
-                    let p = P2::new(x + sx * NUDGE, y + sy * NUDGE);
-                    if shrunk.point_free(p) {
-                        nodes.push(p);
-                    }
-                }
-            }
-        }
+        nodes.extend(corners(map, |p| shrunk.point_free(p)).into_iter().map(|(p, _)| p));
         if !shrunk.point_free(start) || !shrunk.point_free(goal) {
             return None;
         }

@@ -448,6 +448,19 @@ pub mod checks {
         run(&map, &mut bodies, ticks, 15.0)
     }
 
+    /// [`across_a_forest`]: everyone arrives within a minute, never touching a pillar or each
+    /// other, with every action in bounds.
+    ///
+    /// # Panics
+    /// When one of those fails, naming it.
+    pub fn walkers_cross_a_forest<A: Agent + 'static>() {
+        let r = across_a_forest::<A>(3600);
+        assert!(r.actions_ok);
+        assert!(r.arrived.iter().all(Option::is_some), "{:?}", r.arrived);
+        assert!(r.min_wall_gap >= 0.0, "wall gap {}", r.min_wall_gap);
+        assert!(r.min_pair >= 20.0, "closest approach {}", r.min_pair);
+    }
+
     /// Two walkers of type `A` meeting in a corridor `width` px wide and `length` px long between
     /// two open rooms (a map that is not the three rooms), one from each end, `seed` drawing
     /// their spots; with `give_way` as given, for at most `ticks`.

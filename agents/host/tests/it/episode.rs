@@ -32,9 +32,9 @@ goal = "red-gem"
 spawn = { at = [100, 100] }
 "#;
 
-fn run(host: &Host) -> EpisodeResult {
-    let scenario = crate::support::scenario(SCENARIO, "sandbox.toml");
-    let episode = Episode::new(&scenario, &[], 11).expect("agents spawn");
+/// Runs `scenario` with seed `seed`, every agent a bundled (or hostile) component in `host`.
+fn run_sandboxed(host: &Host, scenario: &sds_core::scenario::Scenario, seed: u64) -> EpisodeResult {
+    let episode = Episode::new(scenario, &[], seed).expect("agents spawn");
     let mut controllers: Vec<Box<dyn Controller>> = episode
         .setups
         .iter()
@@ -47,6 +47,10 @@ fn run(host: &Host) -> EpisodeResult {
         })
         .collect();
     run_episode(episode, &mut controllers)
+}
+
+fn run(host: &Host) -> EpisodeResult {
+    run_sandboxed(host, &crate::support::scenario(SCENARIO, "sandbox.toml"), 11)
 }
 
 #[test]
@@ -95,18 +99,7 @@ fn walkers_route_a_map_of_many_walls_within_their_budget() {
         ));
     }
     let scenario = crate::support::scenario(&toml, "forest.toml");
-    let host = Host::new(HostConfig::default()).expect("engine");
-    let episode = Episode::new(&scenario, &[], 3).expect("agents spawn");
-    let mut controllers: Vec<Box<dyn Controller>> = episode
-        .setups
-        .iter()
-        .zip(&scenario.agents)
-        .map(|(setup, spec)| {
-            let plugin = host.load(&setup.kind, sds_bundled::bundled(&setup.kind).expect("bundled")).expect("loads");
-            Box::new(plugin.controller(Limits::from_scenario(&spec.limits))) as Box<dyn Controller>
-        })
-        .collect();
-    let result = run_episode(episode, &mut controllers);
+    let result = run_sandboxed(&Host::new(HostConfig::default()).expect("engine"), &scenario, 3);
     let faults: Vec<&Event> = result.events.iter().filter(|e| matches!(e, Event::Fault { .. })).collect();
     assert!(faults.is_empty(), "{faults:?}");
     let moved = result.metrics.iter().all(|m| m.path_length > 50.0);
