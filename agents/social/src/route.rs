@@ -22,9 +22,17 @@ pub struct Grid {
     clearance: Vec<f64>,
     /// Cells whose centre keeps a disc of the agent's radius (plus margin) off the walls.
     free: Vec<bool>,
-    /// Clearance at which walls stop adding cost; paths prefer the middle of passages.
-    comfort: f64,
+    /// Each cell's wall cost factor ([`Grid::wall_cost`]: walls nearer than the comfort clearance
+    /// feel expensive, so paths prefer the middle of passages), worked out once: a field visits
+    /// every cell's eight neighbours, and working the factors and the legal moves out once per
+    /// grid takes a fifth off a field's fuel (docs/BENCHMARKS.md, "Fuel per act").
+    cost: Vec<f64>,
+    /// Each cell's legal moves, as bits in [`STEPS`] order ([`Grid::neighbours`]).
+    moves: Vec<u8>,
 }
+
+/// The eight moves between cells, in the order fields relax them.
+const STEPS: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
 
 impl Grid {
     /// Rasterises `map` for a disc that must keep `inflate` pixels between its centre and walls.
@@ -38,7 +46,38 @@ impl Grid {
             }
         }
         let free = clearance.iter().map(|&c| c >= inflate).collect();
-        Self { map: map.clone(), nx, ny, clearance, free, comfort }
+        let mut grid = Self { map: map.clone(), nx, ny, clearance, free, cost: Vec::new(), moves: Vec::new() };
+        grid.cost = grid
+            .clearance
+            .iter()
+            .map(|&c| if c >= comfort { 1.0 } else { 1.0 + 2.0 * (comfort - c) / comfort })
+            .collect();
+        grid.moves = (0..grid.len())
+            .map(|k| (0..8).filter(|&m| grid.legal(k, STEPS[m]).is_some()).fold(0u8, |bits, m| bits | 1 << m))
+            .collect();
+        grid
+    }
+
+    /// The cell one move `(di, dj)` from `k`, when a disc can make that move without cutting a
+    /// wall corner.
+    fn legal(&self, k: usize, (di, dj): (isize, isize)) -> Option<usize> {
+        let (i, j) = ((k % self.nx) as isize, (k / self.nx) as isize);
+        let (a, b) = (i + di, j + dj);
+        if a < 0 || b < 0 || a >= self.nx as isize || b >= self.ny as isize {
+            return None;
+        }
+        let n = b as usize * self.nx + a as usize;
+        if !self.free[n] {
+            return None;
+        }
+        if di != 0 && dj != 0 {
+            let side_a = j as usize * self.nx + a as usize;
+            let side_b = b as usize * self.nx + i as usize;
+            if !self.free[side_a] || !self.free[side_b] {
+                return None;
+            }
+        }
+        Some(n)
     }
 
     /// The map this grid was built from.
@@ -101,26 +140,11 @@ impl Grid {
 
     /// The 8 neighbours of `k` that a disc can move to without cutting a wall corner.
     fn neighbours(&self, k: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let (i, j) = ((k % self.nx) as isize, (k / self.nx) as isize);
-        const STEPS: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
-        STEPS.iter().filter_map(move |&(di, dj)| {
-            let (a, b) = (i + di, j + dj);
-            if a < 0 || b < 0 || a >= self.nx as isize || b >= self.ny as isize {
-                return None;
-            }
-            let n = b as usize * self.nx + a as usize;
-            if !self.free[n] {
-                return None;
-            }
-            if di != 0 && dj != 0 {
-                let side_a = j as usize * self.nx + a as usize;
-                let side_b = b as usize * self.nx + i as usize;
-                if !self.free[side_a] || !self.free[side_b] {
-                    return None;
-                }
-            }
+        let (moves, nx) = (self.moves[k], self.nx as isize);
+        STEPS.iter().enumerate().filter(move |&(m, _)| moves & (1 << m) != 0).map(move |(_, &(di, dj))| {
+            let n = (k as isize + dj * nx + di) as usize;
             let len = if di != 0 && dj != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
-            Some((n, len * CELL))
+            (n, len * CELL)
         })
     }
 
@@ -160,8 +184,7 @@ impl Grid {
 
     /// Extra cost factor for walking through cell `k`: walls closer than comfort feel expensive.
     fn wall_cost(&self, k: usize) -> f64 {
-        let c = self.clearance[k];
-        if c >= self.comfort { 1.0 } else { 1.0 + 2.0 * (self.comfort - c) / self.comfort }
+        self.cost[k]
     }
 
     /// Builds the distance field to `target` (Dijkstra from the target outwards).

@@ -131,6 +131,10 @@ impl Goals {
     }
 }
 
+/// Points a side of the lattice over a room that [`check_target`] tries when the room's centre
+/// does not route to the target.
+const ROOM_PROBES: usize = 8;
+
 fn check_target(config: &Config, router: &Router, goal: &str, t: P2) -> Result<(), SetupError> {
     let map = &config.map;
     if !(t.is_finite() && t.x >= 0.0 && t.y >= 0.0 && t.x <= map.width && t.y <= map.height) {
@@ -142,14 +146,29 @@ fn check_target(config: &Config, router: &Router, goal: &str, t: P2) -> Result<(
         return Err(SetupError::TargetBlocked { goal: goal.to_owned(), x: t.x, y: t.y, reach, radius: config.radius });
     };
     // Without the spawn (the interface does not send it) the check is per room: a target that no
-    // room can route to is unreachable wherever the walker starts.
+    // room can route to is unreachable wherever the walker starts. A room routes to it when its
+    // centre does, or else any point of a lattice over it: a room's centre can stand in a pocket
+    // walled off from the rest of the room (or its nearest free point can), which says nothing
+    // about where the walker will spawn.
     let mut unreachable = None;
     for room in &map.rooms {
-        let c = P2::new((room.area.min.x + room.area.max.x) / 2.0, (room.area.min.y + room.area.max.y) / 2.0);
-        match router.endpoint(c) {
-            Some(from) if router.path(from, end).is_some() => return Ok(()),
-            _ => unreachable = unreachable.or(Some(room.name.clone())),
+        let (lo, hi) = (room.area.min, room.area.max);
+        let centre = P2::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0);
+        let lattice = (0..ROOM_PROBES * ROOM_PROBES).map(|k| {
+            let (i, j) = ((k % ROOM_PROBES) as f64 + 0.5, (k / ROOM_PROBES) as f64 + 0.5);
+            let n = ROOM_PROBES as f64;
+            P2::new(lo.x + (hi.x - lo.x) * i / n, lo.y + (hi.y - lo.y) * j / n)
+        });
+        let routes = |c: P2, probe: bool| {
+            // The centre may stand in a wall (it then starts from the nearest free point); a
+            // lattice point only counts where a walker could stand.
+            let from = if probe { router.obstacles().point_free(c).then_some(c) } else { router.endpoint(c) };
+            from.is_some_and(|from| router.path(from, end).is_some())
+        };
+        if routes(centre, false) || lattice.into_iter().any(|c| routes(c, true)) {
+            return Ok(());
         }
+        unreachable = unreachable.or(Some(room.name.clone()));
     }
     match unreachable {
         Some(room) => Err(SetupError::Unreachable { goal: goal.to_owned(), x: t.x, y: t.y, room }),

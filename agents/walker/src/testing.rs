@@ -236,9 +236,13 @@ pub mod checks {
             &[],
             "goal point: [300, 100] is inside a wall: no spot within reach_distance 15 px is free for radius 10",
         );
+        // The blue gem walled in on every side: no point of any room routes to it.
         let mut sealed = three_rooms();
-        sealed.walls.push(Rect { min: Vec2::new(240.0, 290.0), max: Vec2::new(360.0, 310.0) });
-        sealed.walls.push(Rect { min: Vec2::new(0.0, 200.0), max: Vec2::new(290.0, 210.0) });
+        for (x, y, w, h) in
+            [(40.0, 180.0, 60.0, 10.0), (40.0, 250.0, 60.0, 10.0), (40.0, 190.0, 10.0, 60.0), (90.0, 190.0, 10.0, 60.0)]
+        {
+            sealed.walls.push(Rect { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) });
+        }
         check_init_error::<A>(
             sealed,
             GoalKind::BlueGem,
@@ -264,6 +268,19 @@ pub mod checks {
             &format!("params.sped: unknown parameter (known: {known})"),
         );
         check_init_error::<A>(open(), GoalKind::GreenGem, None, &[], "goal: the map has no green-gem");
+        // A room whose centre is walled in (a closed ring round it) still routes to a target from
+        // the rest of the room: the walker may spawn anywhere in it.
+        let ring = |x: f64, y: f64, w: f64, h: f64| Rect { min: Vec2::new(x, y), max: Vec2::new(x + w, y + h) };
+        let mut walled = open();
+        walled.walls = vec![
+            ring(250.0, 250.0, 100.0, 10.0),
+            ring(250.0, 340.0, 100.0, 10.0),
+            ring(250.0, 260.0, 10.0, 80.0),
+            ring(340.0, 260.0, 10.0, 80.0),
+        ];
+        walled.rooms = vec![sds_sdk::Room { name: "all".into(), area: ring(0.0, 0.0, 600.0, 600.0) }];
+        let got = A::init(config(0, walled, goal(GoalKind::Point, Some((100.0, 100.0))), &[], 1)).err();
+        assert_eq!(got, None, "a walled-in room centre refused a reachable target");
     }
 
     /// Two walkers of type `A` at `speed` px/tick, `gap` px apart and `offset` px off one line,

@@ -3,8 +3,10 @@
 //! Only the `bench` summary's fuel columns were rewritten since: when the bundled agents began
 //! checking their parameters, and when the guests' plane vector moved into sds-kernel (the
 //! social player's lengths now take wasm's `f64.sqrt` instead of a libm call; docs/RESULTS.md
-//! and docs/DESIGN.md say how the rest was checked unchanged), and when the guests began to be
-//! built with fat LTO (agents/bundled/build.rs: other instructions, the same floating-point bits).
+//! and docs/DESIGN.md say how the rest was checked unchanged), when the guests began to be
+//! built with fat LTO (agents/bundled/build.rs: other instructions, the same floating-point bits),
+//! and when the social player's grid began to work out its cell costs and moves once (the same
+//! fields, less fuel; only the `social` rows' fuel moved).
 
 use std::path::Path;
 use std::process::Command;
