@@ -15,6 +15,8 @@ use crate::stuck::{Recovery, Stuck};
 const PLAN_MARGIN: f64 = 3.0;
 /// Ticks between reviews of an isolate spot or a socialize partner.
 const REVIEW_EVERY: u64 = 30;
+/// Score a new `isolate` spot must beat the current one by before the walker moves on.
+const KEEP_BONUS: f64 = 20.0;
 /// A moving target must drift this far (px) before its field is rebuilt.
 const MOVING_TARGET_SLACK: f64 = 2.5 * CELL;
 /// A moving target's field is rebuilt at most this often (ticks).
@@ -354,12 +356,17 @@ impl Brain {
         let nearest = self.bodies.iter().map(|b| b.pos.distance(pos)).fold(f64::INFINITY, f64::min);
         let crowded = self.isolate.holding && nearest < self.rules.isolate_distance + 5.0;
         if self.isolate.spot.is_none() || tick >= self.isolate.review_at || crowded {
-            let from_self = self.grid.field_to(pos);
+            // No spot farther than this can win or be kept: its score is at most `enough` less
+            // the travel, below the score of standing here (at least 0) by more than the bonus
+            // for keeping the current spot. So the field from here stops there, with the same
+            // choice, and a world of 900 x 900 px fits the act budget.
+            let reach = (enough + KEEP_BONUS) / isolate::TRAVEL_WEIGHT;
+            let from_self = self.grid.field_within(pos, reach);
             let wall_gap = self.radius + 12.0;
             let (best, best_score) = isolate::pick_spot(&self.grid, &from_self, pos, &self.bodies, enough, wall_gap);
             let keep = self.isolate.spot.is_some_and(|s| {
                 let travel = from_self.cost_at(&self.grid, s);
-                isolate::score(s, travel, &self.bodies, enough) + 20.0 >= best_score
+                isolate::score(s, travel, &self.bodies, enough) + KEEP_BONUS >= best_score
             });
             if !keep {
                 self.isolate.spot = Some(best);

@@ -8,7 +8,7 @@ const FORESIGHT: f64 = 60.0;
 /// Every how many cells a candidate spot is considered.
 const STRIDE: usize = 3;
 /// A pixel of walking is worth this many pixels of clearance.
-const TRAVEL_WEIGHT: f64 = 0.2;
+pub const TRAVEL_WEIGHT: f64 = 0.2;
 
 /// Someone else, reduced to what spot choice needs.
 #[derive(Debug, Clone, Copy, PartialEq)]

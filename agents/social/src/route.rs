@@ -22,10 +22,11 @@ pub struct Grid {
     clearance: Vec<f64>,
     /// Cells whose centre keeps a disc of the agent's radius (plus margin) off the walls.
     free: Vec<bool>,
-    /// Each cell's wall cost factor ([`Grid::wall_cost`]: walls nearer than the comfort clearance
-    /// feel expensive, so paths prefer the middle of passages), worked out once: a field visits
-    /// every cell's eight neighbours, and working the factors and the legal moves out once per
-    /// grid takes a fifth off a field's fuel (docs/BENCHMARKS.md, "Fuel per act").
+    /// Each cell's extra cost factor for walking through it (walls nearer than the comfort
+    /// clearance feel expensive, so paths prefer the middle of passages), worked out once: a
+    /// field visits every cell's eight neighbours, and working the factors and the legal moves
+    /// out once per grid, with a plain loop over them, takes a quarter off a field's fuel
+    /// (docs/BENCHMARKS.md, "Fuel per act").
     cost: Vec<f64>,
     /// Each cell's legal moves, as bits in [`STEPS`] order ([`Grid::neighbours`]).
     moves: Vec<u8>,
@@ -33,6 +34,18 @@ pub struct Grid {
 
 /// The eight moves between cells, in the order fields relax them.
 const STEPS: [(isize, isize); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
+
+/// The length of each of [`STEPS`] in pixels.
+const STEP_LENGTHS: [f64; 8] = [
+    CELL,
+    CELL,
+    CELL,
+    CELL,
+    std::f64::consts::SQRT_2 * CELL,
+    std::f64::consts::SQRT_2 * CELL,
+    std::f64::consts::SQRT_2 * CELL,
+    std::f64::consts::SQRT_2 * CELL,
+];
 
 impl Grid {
     /// Rasterises `map` for a disc that must keep `inflate` pixels between its centre and walls.
@@ -141,11 +154,11 @@ impl Grid {
     /// The 8 neighbours of `k` that a disc can move to without cutting a wall corner.
     fn neighbours(&self, k: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let (moves, nx) = (self.moves[k], self.nx as isize);
-        STEPS.iter().enumerate().filter(move |&(m, _)| moves & (1 << m) != 0).map(move |(_, &(di, dj))| {
-            let n = (k as isize + dj * nx + di) as usize;
-            let len = if di != 0 && dj != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
-            (n, len * CELL)
-        })
+        STEPS
+            .iter()
+            .enumerate()
+            .filter(move |&(m, _)| moves & (1 << m) != 0)
+            .map(move |(m, &(di, dj))| ((k as isize + dj * nx + di) as usize, STEP_LENGTHS[m]))
     }
 
     /// The free cell nearest `p` within a few cells, preferring the one holding `p`.
@@ -182,13 +195,14 @@ impl Grid {
         best.map(|(_, n)| n)
     }
 
-    /// Extra cost factor for walking through cell `k`: walls closer than comfort feel expensive.
-    fn wall_cost(&self, k: usize) -> f64 {
-        self.cost[k]
-    }
-
     /// Builds the distance field to `target` (Dijkstra from the target outwards).
     pub fn field_to(&self, target: Vec2) -> Field {
+        self.field_within(target, f64::INFINITY)
+    }
+
+    /// [`Grid::field_to`], exact for every cell whose cost is at most `reach`; the search stops
+    /// there, and costlier cells keep a cost above `reach` (an upper estimate, or infinity).
+    pub fn field_within(&self, target: Vec2, reach: f64) -> Field {
         let mut dist = vec![f64::INFINITY; self.len()];
         let mut heap = BinaryHeap::new();
         if let Some(k) = self.nearest_free(target) {
@@ -196,11 +210,20 @@ impl Grid {
             heap.push(Entry { d: dist[k], k });
         }
         while let Some(Entry { d, k }) = heap.pop() {
+            // Entries come out cheapest first: past `reach` every cell left is costlier still.
+            if d > reach {
+                break;
+            }
             if d > dist[k] {
                 continue;
             }
-            for (n, len) in self.neighbours(k) {
-                let nd = d + len * 0.5 * (self.wall_cost(k) + self.wall_cost(n));
+            let (moves, here) = (self.moves[k], self.cost[k]);
+            for (m, &(di, dj)) in STEPS.iter().enumerate() {
+                if moves & (1 << m) == 0 {
+                    continue;
+                }
+                let n = (k as isize + dj * self.nx as isize + di) as usize;
+                let nd = d + STEP_LENGTHS[m] * 0.5 * (here + self.cost[n]);
                 if nd < dist[n] {
                     dist[n] = nd;
                     heap.push(Entry { d: nd, k: n });
@@ -342,6 +365,23 @@ mod tests {
 
     fn grid() -> Grid {
         Grid::new(&MapInfo::three_rooms(), 13.0, 25.0)
+    }
+
+    proptest::proptest! {
+        /// A field cut at `reach` has the full field's cost in every cell that costs at most
+        /// `reach`, and a cost above `reach` in every other.
+        #[test]
+        fn a_field_within_reach_is_the_field_up_to_it(x in 0.0..600.0f64, y in 0.0..600.0f64, reach in 0.0..1200.0f64) {
+            let g = grid();
+            let (full, cut) = (g.field_to(Vec2::new(x, y)), g.field_within(Vec2::new(x, y), reach));
+            for k in 0..g.len() {
+                if full.cost(k) <= reach {
+                    proptest::prop_assert_eq!(cut.cost(k).to_bits(), full.cost(k).to_bits());
+                } else {
+                    proptest::prop_assert!(cut.cost(k) > reach, "cell {} costs {} cut, {} full", k, cut.cost(k), full.cost(k));
+                }
+            }
+        }
     }
 
     fn check_reachable(from: Vec2, to: Vec2) {

@@ -5,8 +5,9 @@
 //! social player's lengths now take wasm's `f64.sqrt` instead of a libm call; docs/RESULTS.md
 //! and docs/DESIGN.md say how the rest was checked unchanged), when the guests began to be
 //! built with fat LTO (agents/bundled/build.rs: other instructions, the same floating-point bits),
-//! and when the social player's grid began to work out its cell costs and moves once (the same
-//! fields, less fuel; only the `social` rows' fuel moved).
+//! and when the social player's grid began to work out its cell costs and moves once and its
+//! `isolate` choice to cut the field from itself where no spot can win (the same choices, less
+//! fuel; only the `social` rows' fuel moved).
 
 use std::path::Path;
 use std::process::Command;
