@@ -35,6 +35,12 @@
 //! on, instead of by the network; 0 never; at most 600, and the history reaches that far back);
 //! `blind_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the other ghosts as
 //! neighbours, since its recording never saw this run's live agents, the robot included);
+//! `restart_path` (`true`; both presets: a new global path starts from where the disc is when
+//! RRT* finishes, not from where it stood when RRT* began, whenever the path's second waypoint
+//! is in sight; `false` keeps the leg back, as before); `quick_start` (`false`: the first global
+//! path grows in batches of `rrt_per_tick` like every later one, and the disc stands for its
+//! first ticks; `true` grows it in the first tick, which on validation rooms was faster but
+//! touched someone more often, docs/RESULTS.md);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
@@ -101,6 +107,11 @@ pub struct RrtMpc {
     /// Observed ticks over which a neighbour who moved slower than `standing_speed` is taken to
     /// go on standing: a learned forecast of them is replaced by constant velocity; 0 never is.
     hold_standing: usize,
+    /// A path RRT* found from where the disc stood when it began planning starts from where the
+    /// disc is now, when the second waypoint is in sight, instead of leading back first.
+    restart_path: bool,
+    /// The first global path is grown in one tick instead of in batches of `rrt_per_tick`.
+    quick_start: bool,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -288,7 +299,10 @@ impl RrtMpc {
         }
         if let Some(tree) = self.pending.as_mut() {
             let left = self.rrt.iterations.saturating_sub(tree.iterations());
-            tree.run(left.min(self.rrt_per_tick));
+            // With no path yet the disc can only stand while the tree grows in batches, so the
+            // first tree grows in one tick; later ones grow while the old path is followed.
+            let batch = if self.quick_start && self.path.is_empty() { left } else { left.min(self.rrt_per_tick) };
+            tree.run(batch);
             if tree.iterations() >= self.rrt.iterations {
                 let found = tree.path();
                 self.pending = None;
@@ -368,6 +382,22 @@ impl RrtMpc {
     }
 
     fn adopt(&mut self, me: P2, mut waypoints: Vec<P2>) {
+        // RRT* plans over several ticks from where the disc stood when it began, and the disc
+        // has moved on since. A path that first led back to that spot put the first references
+        // behind the disc, and the MPC then found "turn a little, wait one step, then go" again
+        // every tick, standing until the stuck check replanned (3 s, in a tenth of the crossings
+        // of an empty room). From where the disc is, go straight for the second waypoint, or,
+        // where a corner hides it, join the first leg where it passes nearest.
+        if self.restart_path && waypoints.len() >= 2 {
+            let (a, b) = (waypoints[0], waypoints[1]);
+            let ab = b - a;
+            let t = if ab.length_sq() > 1e-12 { ((me - a).dot(ab) / ab.length_sq()).clamp(0.0, 1.0) } else { 0.0 };
+            if self.map.segment_free(me, b) {
+                waypoints[0] = me;
+            } else if t > 0.0 {
+                waypoints[0] = a + ab * t;
+            }
+        }
         if waypoints.first().is_some_and(|s| s.distance(me) > 1e-6) {
             waypoints.insert(0, me);
         }
@@ -496,7 +526,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 39] = [
+pub const PARAMETERS: [&str; 41] = [
     "blind_ghosts",
     "clearance",
     "closing_escape",
@@ -518,7 +548,9 @@ pub const PARAMETERS: [&str; 39] = [
     "proxemic_weight",
     "q_c",
     "qp_equilibrate",
+    "quick_start",
     "reference_gap",
+    "restart_path",
     "rnn_refresh",
     "row_budget",
     "rrt_per_tick",
@@ -599,6 +631,8 @@ impl Agent for RrtMpc {
             reference_gap: number(&config, "reference_gap", 12.0, 0.0, true)?,
             standing_speed: number(&config, "standing_speed", 0.2, 0.0, true)?,
             hold_standing,
+            restart_path: param(&config, "restart_path", true)?,
+            quick_start: param(&config, "quick_start", false)?,
         };
         agent.goal = Some(config.goal);
         Ok(agent)

@@ -42,7 +42,13 @@ struct Run {
     out_of_bounds_action: Option<(f64, f64)>,
     closest_wall: f64,
     end: Vec2,
+    /// Ticks in the longest stretch during which the disc stood frozen: every tick of it ends a
+    /// window of [`FREEZE_WINDOW`] ticks over which it moved under 3 px and turned under 10°.
+    longest_freeze: u64,
 }
+
+/// See [`Run::longest_freeze`].
+const FREEZE_WINDOW: usize = 90;
 
 /// Runs the agent from `start` with `others` standing still, for at most `ticks` ticks. A move
 /// that would bring the disc within its radius of a wall is a touch, and the disc then stops.
@@ -55,7 +61,10 @@ fn simulate(agent: &mut RrtMpc, map: &StaticMap, start: Pose, goal: Goal, others
         out_of_bounds_action: None,
         closest_wall: f64::INFINITY,
         end: start.position(),
+        longest_freeze: 0,
     };
+    let mut poses = vec![start];
+    let mut freeze = 0;
     for tick in 0..ticks {
         let obs = Observation {
             tick,
@@ -84,6 +93,13 @@ fn simulate(agent: &mut RrtMpc, map: &StaticMap, start: Pose, goal: Goal, others
         pose.theta = theta;
         last = Some(Motion::Unicycle(sds_sdk::UnicycleAction { v_p: v, v_r: w }));
         run.closest_wall = run.closest_wall.min(wall_gap(map, pose.position()));
+        poses.push(pose);
+        if let Some(&then) = poses.len().checked_sub(FREEZE_WINDOW + 1).map(|i| &poses[i]) {
+            let turned = (pose.theta - then.theta + 540.0).rem_euclid(360.0) - 180.0;
+            freeze =
+                if pose.position().distance(then.position()) < 3.0 && turned.abs() < 10.0 { freeze + 1 } else { 0 };
+            run.longest_freeze = run.longest_freeze.max(freeze);
+        }
         if let Some(t) = goal.target
             && pose.position().distance(t) <= 15.0
         {
@@ -123,6 +139,64 @@ fn paper_fig3_reaches_the_green_gem_for_50_seeds_without_touching_a_wall() {
 #[test]
 fn east_room_start_goes_through_the_other_passage() {
     check_reaches(7, Pose { x: 400.0, y: 100.0, theta: 0.0 }, green(), &[]);
+}
+
+/// Starts spread over the west room, with headings all round, from a fixed linear congruential
+/// sequence.
+fn west_room_starts(n: usize) -> Vec<Pose> {
+    let mut state = 12345u64;
+    let mut next = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| Pose { x: 15.0 + 260.0 * next(), y: 15.0 + 260.0 * next(), theta: -180.0 + 360.0 * next() })
+        .collect()
+}
+
+/// In an empty world nothing is a reason to stand. RRT* plans over several ticks from where the
+/// disc stood when it began, and a path that led back there first froze one crossing in ten for
+/// about 3 s (until the stuck check replanned), in the middle of the room as often as at the
+/// passage: the MPC found "turn a little, wait a step, then go" again every tick.
+#[test]
+fn never_freezes_on_the_way_through_an_empty_world() {
+    let map = three_rooms();
+    for (seed, start) in west_room_starts(40).into_iter().enumerate() {
+        let seed = seed as u64;
+        let mut agent = RrtMpc::init(config(seed, green(), &[])).expect("init");
+        let run = simulate(&mut agent, &map, start, green(), &[], 1800);
+        assert!(run.reached_at.is_some(), "seed {seed} from {start:?}: did not reach the goal: {run:?}");
+        assert!(run.longest_freeze == 0, "seed {seed} from {start:?}: stood frozen: {run:?}");
+    }
+}
+
+/// With no path to follow, the disc can only stand while RRT* grows its tree: grown in batches
+/// like a replan's (the default), it stands for six ticks; with `quick_start` the first tree grows
+/// in the first tick and the disc is under way (driving or turning) from it.
+#[test]
+fn quick_start_plans_its_first_path_on_the_first_tick() {
+    // West of x = 200 the straight line to the gem runs into the wall, so each start needs RRT*.
+    let starts = west_room_starts(30).into_iter().filter(|s| s.x < 200.0).take(10);
+    for (seed, start) in starts.enumerate() {
+        for (params, moves_at) in [(&[("quick_start", "true")][..], 0), (&[][..], 6)] {
+            let mut agent = RrtMpc::init(config(seed as u64, green(), params)).expect("init");
+            let first = (0..20u64)
+                .find(|&tick| {
+                    let obs = Observation {
+                        tick,
+                        pose: start,
+                        last_action: None,
+                        goal: green(),
+                        goal_progress: 0.0,
+                        others: vec![],
+                        keys: vec![],
+                    };
+                    agent.act(&obs).as_unicycle().is_some_and(|(v, w)| v != 0.0 || w != 0.0)
+                })
+                .expect("under way within 20 ticks");
+            assert_eq!(first, moves_at, "seed {seed} from {start:?} with {params:?}");
+        }
+    }
 }
 
 /// Someone standing still at `(x, y)`, as a ghost whose goal is hidden.
