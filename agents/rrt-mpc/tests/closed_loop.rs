@@ -95,7 +95,7 @@ fn simulate(agent: &mut RrtMpc, map: &StaticMap, start: Pose, goal: Goal, others
         run.closest_wall = run.closest_wall.min(wall_gap(map, pose.position()));
         poses.push(pose);
         if let Some(&then) = poses.len().checked_sub(FREEZE_WINDOW + 1).map(|i| &poses[i]) {
-            let turned = (pose.theta - then.theta + 540.0).rem_euclid(360.0) - 180.0;
+            let turned = sds_sdk::wrap_degrees(pose.theta - then.theta);
             freeze =
                 if pose.position().distance(then.position()) < 3.0 && turned.abs() < 10.0 { freeze + 1 } else { 0 };
             run.longest_freeze = run.longest_freeze.max(freeze);
