@@ -36,8 +36,9 @@
 //! `blind_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the other ghosts as
 //! neighbours, since its recording never saw this run's live agents, the robot included);
 //! `restart_path` (`true`; both presets: a new global path starts from where the disc is when
-//! RRT* finishes, not from where it stood when RRT* began, whenever the path's second waypoint
-//! is in sight; `false` keeps the leg back, as before); `quick_start` (`false`: the first global
+//! RRT* finishes, not from where it stood when RRT* began: straight to the path's second
+//! waypoint when that is in sight, else joining the first leg where it passes nearest; `false`
+//! keeps the leg back, as before); `quick_start` (`false`: the first global
 //! path grows in batches of `rrt_per_tick` like every later one, and the disc stands for its
 //! first ticks; `true` grows it in the first tick, which on validation rooms was faster but
 //! touched someone more often, docs/RESULTS.md);
@@ -108,7 +109,7 @@ pub struct RrtMpc {
     /// go on standing: a learned forecast of them is replaced by constant velocity; 0 never is.
     hold_standing: usize,
     /// A path RRT* found from where the disc stood when it began planning starts from where the
-    /// disc is now, when the second waypoint is in sight, instead of leading back first.
+    /// disc is now (or where it is nearest the first leg) instead of leading back first.
     restart_path: bool,
     /// The first global path is grown in one tick instead of in batches of `rrt_per_tick`.
     quick_start: bool,
@@ -390,13 +391,7 @@ impl RrtMpc {
         // where a corner hides it, join the first leg where it passes nearest.
         if self.restart_path && waypoints.len() >= 2 {
             let (a, b) = (waypoints[0], waypoints[1]);
-            let ab = b - a;
-            let t = if ab.length_sq() > 1e-12 { ((me - a).dot(ab) / ab.length_sq()).clamp(0.0, 1.0) } else { 0.0 };
-            if self.map.segment_free(me, b) {
-                waypoints[0] = me;
-            } else if t > 0.0 {
-                waypoints[0] = a + ab * t;
-            }
+            waypoints[0] = if self.map.segment_free(me, b) { me } else { nearest_on_segment(me, a, b) };
         }
         if waypoints.first().is_some_and(|s| s.distance(me) > 1e-6) {
             waypoints.insert(0, me);
@@ -511,12 +506,17 @@ fn mean_speed(positions: &[P2]) -> f64 {
     positions.windows(2).map(|w| w[0].distance(w[1])).sum::<f64>() / (positions.len() - 1) as f64
 }
 
-/// Distance from `p` to the segment `a`-`b`.
-fn segment_distance(p: P2, a: P2, b: P2) -> f64 {
+/// The point of the segment `a`-`b` nearest `p`.
+fn nearest_on_segment(p: P2, a: P2, b: P2) -> P2 {
     let ab = b - a;
     let len2 = ab.length_sq();
     let t = if len2 > 1e-12 { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    p.distance(a + ab * t)
+    a + ab * t
+}
+
+/// Distance from `p` to the segment `a`-`b`.
+fn segment_distance(p: P2, a: P2, b: P2) -> f64 {
+    p.distance(nearest_on_segment(p, a, b))
 }
 
 /// The goal a learned predictor conditions on; a point goal has no social meaning.
