@@ -151,6 +151,10 @@ pub enum ContactBlame {
     Other,
     /// The agent was standing.
     Standing,
+    /// Nobody closed in: the two already overlapped on the tick before, when one of them
+    /// appeared there (a fixed start over a ghost's first frame, or a ghost entering its
+    /// recording on top of the agent).
+    AtSpawn,
 }
 
 /// Displacement per tick below which an agent counts as standing at a contact onset, px.
@@ -165,6 +169,8 @@ pub struct BlameCounts {
     pub other: u32,
     /// The agent was standing.
     pub standing: u32,
+    /// Nobody closed in: they touched from the tick one of them appeared ([`ContactBlame::AtSpawn`]).
+    pub at_spawn: u32,
 }
 
 /// Who closed in at the onset of a contact between `me` and `other`, from their positions on
@@ -726,10 +732,20 @@ pub fn step(world: &mut World, answers: &[Answer], cfg: &StepConfig) -> StepRepo
                 }
                 let q = world.bodies[other as usize].pose.position();
                 let q_before = q - velocity(other, q);
-                match contact_blame(p - mine, p, q_before, q) {
+                // Not in contact last tick by the contact list, yet overlapping there: the list
+                // starts empty and a ghost that just appeared has no last tick, so one of the two
+                // appeared on the other, and no move of either closed in.
+                let reach = r + world.bodies[other as usize].radius;
+                let blame = if (p - mine).distance(q_before) < reach {
+                    ContactBlame::AtSpawn
+                } else {
+                    contact_blame(p - mine, p, q_before, q)
+                };
+                match blame {
                     ContactBlame::Agent => agent.stats.blame.agent += 1,
                     ContactBlame::Other => agent.stats.blame.other += 1,
                     ContactBlame::Standing => agent.stats.blame.standing += 1,
+                    ContactBlame::AtSpawn => agent.stats.blame.at_spawn += 1,
                 }
                 collided = true;
                 report.events.push(Event::Contact { tick: next, agent: id, other, ghost });

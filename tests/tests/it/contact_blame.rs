@@ -39,12 +39,13 @@ fn episode(agents: &[String], ghosts: &[Arc<Recording>], controllers: Vec<Box<dy
 fn render(m: &AgentMetrics) -> String {
     let b = m.contact_blame;
     format!(
-        "{}: onsets {} (closed in {}, other {}, standing {}), min ttc {}, compliance {:.3}, irregularity {:.2}, jerk {}",
+        "{}: onsets {} (closed in {}, other {}, standing {}, at spawn {}), min ttc {}, compliance {:.3}, irregularity {:.2}, jerk {}",
         m.agent,
         m.collisions.with_people(),
         b.agent,
         b.other,
         b.standing,
+        b.at_spawn,
         m.min_ttc.map_or("-".into(), |t| format!("{t:.3} s")),
         m.personal_space_compliance,
         m.path_irregularity,
@@ -80,6 +81,18 @@ fn overtaking_the_faster_one_behind_is_at_fault() {
 fn a_ghost_walking_into_a_standing_agent_is_not_its_fault() {
     // Record a walker heading west, then replay it at an agent that stands in its way.
     let first = episode(&[agent(250.0, 300.0, 180.0)], &[], vec![walk(2.0, 100)]);
+    let ghost: Vec<Arc<Recording>> = first.recordings.into_iter().map(Arc::new).collect();
+    let r = episode(&[agent(150.0, 300.0, 90.0)], &ghost, vec![walk(0.0, 120)]);
+    insta::assert_snapshot!(check(&r));
+}
+
+#[test]
+fn a_fixed_start_on_a_ghost_is_nobodys_closing_in_but_a_later_return_is() {
+    // The ghost walks east from under the agent's fixed start, stops 40 px on, and walks back.
+    let mut script = vec![Action::Unicycle { v_p: 1.0, v_r: 0.0 }; 40];
+    script.extend(vec![Action::Unicycle { v_p: 0.0, v_r: 0.0 }; 10]);
+    script.extend(vec![Action::Unicycle { v_p: -1.0, v_r: 0.0 }; 40]);
+    let first = episode(&[agent(155.0, 300.0, 0.0)], &[], vec![Box::new(Scripted::new(script))]);
     let ghost: Vec<Arc<Recording>> = first.recordings.into_iter().map(Arc::new).collect();
     let r = episode(&[agent(150.0, 300.0, 90.0)], &ghost, vec![walk(0.0, 120)]);
     insta::assert_snapshot!(check(&r));

@@ -7,7 +7,8 @@
 //! built with fat LTO (agents/bundled/build.rs: other instructions, the same floating-point bits),
 //! and when the social player's grid began to work out its cell costs and moves once and its
 //! `isolate` choice to cut the field from itself where no spot can win (the same choices, less
-//! fuel; only the `social` rows' fuel moved).
+//! fuel; only the `social` rows' fuel moved), and when contacts that began with one disc
+//! appearing on the other got their own count (`contact_blame.at_spawn`, 0 in every row here).
 
 use std::path::Path;
 use std::process::Command;

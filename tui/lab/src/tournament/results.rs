@@ -80,6 +80,10 @@ pub struct SocialMetrics {
     pub other_closed_in: u32,
     /// Contact onsets while the entrant stood still.
     pub standing: u32,
+    /// Contacts nobody closed in on: one of the two appeared on the other (absent from lines
+    /// written before it, where such a contact counted as `standing`).
+    #[serde(default)]
+    pub at_spawn: u32,
     /// Smallest time to collision, seconds.
     pub min_ttc: Option<f64>,
     /// Share of running time with nobody inside personal space.
@@ -158,6 +162,7 @@ impl EntrantResult {
                 at_fault: m.contact_blame.agent,
                 other_closed_in: m.contact_blame.other,
                 standing: m.contact_blame.standing,
+                at_spawn: m.contact_blame.at_spawn,
                 min_ttc: m.min_ttc,
                 personal_space_compliance: m.personal_space_compliance,
                 path_irregularity: m.path_irregularity,
