@@ -14,7 +14,7 @@ pub mod rrt_star;
 pub mod visibility;
 
 pub use geometry::{Obstacles, P2, Rect};
-pub use mpc::{Lane, Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, Proxemics, Separation, State};
+pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, Proxemics, Separation, State};
 pub use oracle::Oracle;
 pub use predict::{ConstantVelocity, GoalKind, History, Prediction, Predictor, Seen, predictor_by_name};
 pub use rrt_star::{RrtConfig, RrtPath, RrtStar};

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 use sds_planning::geometry::{path_length, three_rooms};
 use sds_planning::mpc::{reference_along, shift_one_tick, unicycle_tick};
 use sds_planning::{
-    Lane, Mpc, MpcConfig, MpcProblem, Obstacles, P2, Prediction, Rect, RrtConfig, State, rrt_star, visibility,
+    Mpc, MpcConfig, MpcProblem, Obstacles, P2, Prediction, Rect, RrtConfig, State, rrt_star, visibility,
 };
 
 fn rooms(clearance: f64) -> Obstacles {
@@ -373,33 +373,4 @@ fn warm_run(ticks: usize) -> Vec<(u64, u64)> {
 fn warm_starts_across_ticks_keep_the_planner_deterministic() {
     // The carried plan and trust region are state, not a clock: two runs agree to the bit.
     assert_eq!(warm_run(60), warm_run(60));
-}
-
-/// The lateral offset from the line y = 1000 at which one tick's plan ends, for a disc waiting
-/// at (1000, 1000) facing along that line while a walker comes up behind it along the line,
-/// 110 px behind at the horizon's end: no conflict within the horizon, one soon after it.
-fn plan_end_offset_with_a_walker_coming_up_behind(lane: Option<Lane>) -> f64 {
-    let map = Obstacles::new(2000.0, 2000.0, Vec::new(), 15.0);
-    let s = State { x: 1000.0, y: 1000.0, theta: 0.0 };
-    let cfg = MpcConfig { lane, ..MpcConfig::social() };
-    let reference = vec![P2::new(s.x, s.y); cfg.horizon];
-    let walker = walkers_at(&[(State { x: 800.0, y: 1000.0, theta: 0.0 }, 1.5)], cfg.horizon_ticks());
-    let problem = MpcProblem {
-        state: s,
-        last_action: (0.0, 0.0),
-        radius: 10.0,
-        reference: &reference,
-        map: &map,
-        others: &walker,
-    };
-    let out = Mpc::new(cfg).solve(&problem);
-    (out.trajectory.last().expect("a plan").y - 1000.0).abs()
-}
-
-#[test]
-fn a_lane_moves_a_waiting_plan_out_of_the_way_of_someone_coming() {
-    let without = plan_end_offset_with_a_walker_coming_up_behind(None);
-    let with = plan_end_offset_with_a_walker_coming_up_behind(Some(Lane { ticks: 120, weight: 0.05, margin: 4.0 }));
-    assert!(without < 2.0, "with no lane the plan waits on the walker's line: {without:.2} px off it");
-    assert!(with > without + 4.0, "the lane did not move the plan's end aside: {with:.2} px against {without:.2}");
 }

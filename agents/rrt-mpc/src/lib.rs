@@ -33,9 +33,6 @@
 //! `hold_standing` (ticks, 60: with `rnn` and the social preset, someone observed moving slower
 //! than `standing_speed` over that many ticks is forecast at constant velocity, i.e. standing
 //! on, instead of by the network; 0 never; at most 600, and the history reaches that far back);
-//! `lane_ticks` (0, off: ticks beyond the horizon over which each walker's next line is
-//! extended; the plan's end pays `lane_weight` (0.05) per squared pixel it lies within
-//! `lane_margin` (4 px) beyond contact of that line, docs/DESIGN.md);
 //! `blind_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the other ghosts as
 //! neighbours, since its recording never saw this run's live agents, the robot included);
 //! `restart_path` (`true`; both presets: a new global path starts from where the disc is when
@@ -57,7 +54,7 @@ use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
 use sds_planning::predict::{ConstantVelocity, Prediction};
 use sds_planning::{
-    History, Lane, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
+    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
     RrtStar, Seen, Separation, State, predictor_by_name,
 };
 use sds_predictor::{ModelSet, PredictorModel, RnnPredictor};
@@ -187,14 +184,6 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         }),
         None => None,
     };
-    // Every lane number is checked even when `lane_ticks` leaves the lane off.
-    let lane_ticks = count(config, "lane_ticks", d.lane.as_ref().map_or(0, |l| l.ticks), 0)?;
-    let lane_weight = number(config, "lane_weight", d.lane.as_ref().map_or(0.05, |l| l.weight), 0.0, true)?;
-    let lane_margin = number(config, "lane_margin", d.lane.as_ref().map_or(4.0, |l| l.margin), 0.0, true)?;
-    if lane_ticks > LONGEST_HORIZON {
-        return Err(format!("parameter `lane_ticks`: {lane_ticks} must be at most {LONGEST_HORIZON}"));
-    }
-    let lane = (lane_ticks > 0).then_some(Lane { ticks: lane_ticks, weight: lane_weight, margin: lane_margin });
     Ok(MpcConfig {
         horizon,
         step,
@@ -219,7 +208,6 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         closing_escape: param(config, "closing_escape", d.closing_escape)?,
         row_budget: count(config, "row_budget", d.row_budget, 0)?,
         filter_margins: param(config, "filter_margins", d.filter_margins)?,
-        lane,
     })
 }
 
@@ -538,7 +526,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 44] = [
+pub const PARAMETERS: [&str; 41] = [
     "blind_ghosts",
     "clearance",
     "closing_escape",
@@ -550,9 +538,6 @@ pub const PARAMETERS: [&str; 44] = [
     "horizon",
     "iterations",
     "kappa",
-    "lane_margin",
-    "lane_ticks",
-    "lane_weight",
     "margin",
     "max_agents",
     "predictor",

@@ -305,8 +305,6 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("wall_stride", "0", "parameter `wall_stride`: 0 must be at least 1"),
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
         ("blind_ghosts", "maybe", "parameter `blind_ghosts`: cannot parse `maybe`"),
-        ("lane_weight", "-0.1", "parameter `lane_weight`: -0.1 must be a finite number at least 0"),
-        ("lane_ticks", "301", "parameter `lane_ticks`: 301 must be at most 300"),
         (
             "hold_standing",
             "601",

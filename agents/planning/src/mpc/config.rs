@@ -63,24 +63,6 @@ pub struct MpcConfig {
     /// margin from someone standing) where that is under its 3 px, instead of at 3 px from
     /// everyone: otherwise it forbids passing someone standing as close as the QP allows.
     pub filter_margins: bool,
-    /// A cost on ending the plan in a walker's lane beyond the horizon (`None`: off, in both presets).
-    pub lane: Option<Lane>,
-}
-
-/// Where the plan ends, the disc will be for a while: the MPC's one-second horizon sees a walker
-/// who is two seconds away as no conflict, and a unicycle that waits in their way cannot step
-/// aside in time once they are close. So the plan's last position pays for lying within
-/// `margin` beyond contact of the line each walker is predicted to walk next, from the
-/// horizon's end for `ticks` more ticks at their last predicted velocity. The cost pushes
-/// sideways, off the line, where the separation half-planes push along it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Lane {
-    /// Ticks beyond the horizon the lane reaches.
-    pub ticks: usize,
-    /// Cost per squared pixel of shortfall.
-    pub weight: f64,
-    /// Gap beyond contact the plan's end should keep from the lane, pixels.
-    pub margin: f64,
 }
 
 /// Linearised separating half-planes between the plan and each predicted neighbour.
@@ -156,7 +138,6 @@ impl MpcConfig {
             closing_escape: false,
             row_budget: 0,
             filter_margins: false,
-            lane: None,
         }
     }
 

@@ -35,7 +35,7 @@ mod config;
 mod reference;
 mod safety;
 
-pub use config::{Lane, MpcConfig, Proxemics, Separation};
+pub use config::{MpcConfig, Proxemics, Separation};
 pub use reference::reference_along;
 
 /// A unicycle pose: pixels and degrees.
@@ -155,9 +155,6 @@ struct Merit {
 const WARM_TRUST_MIN: f64 = 0.25;
 /// See [`WARM_TRUST_MIN`].
 const WARM_TRUST_MAX: f64 = 2.0;
-
-/// Predicted speed (px/tick) at the horizon's end from which a neighbour has a lane ([`Lane`]).
-const LANE_WALKING: f64 = 0.5;
 
 /// κ·(d − d0) beyond which a collision sigmoid counts as zero (e^-36 ≈ 2e-16).
 const SIGMOID_REACH: f64 = 36.0;
@@ -309,34 +306,6 @@ impl Mpc {
         Some((c, grad_phi))
     }
 
-    /// How far the plan's end `q` falls short of [`Lane::margin`] beyond contact with the lane
-    /// `o` is predicted to walk after the horizon, and the direction that leaves it; `None` when
-    /// `q` is clear, when `o` is not walking, or when `q` lies behind where `o` will be (the
-    /// separation covers that).
-    fn lane_shortfall(&self, o: &Prediction, radius: f64, q: P2) -> Option<(f64, P2)> {
-        let lane = self.cfg.lane.as_ref().filter(|l| l.ticks > 0 && l.weight > 0.0)?;
-        let last = self.ticks().min(o.positions.len()).checked_sub(1)?;
-        let a = o.positions[last];
-        let vel = a - *o.positions.get(last.checked_sub(1)?)?;
-        if vel.length() < LANE_WALKING {
-            return None;
-        }
-        let seg = vel * lane.ticks as f64;
-        let t = (q - a).dot(seg) / seg.length_sq();
-        if t <= 0.0 {
-            return None;
-        }
-        let c = a + seg * t.min(1.0);
-        let d = q.distance(c);
-        let short = radius + o.radius + lane.margin - d;
-        if short <= 0.0 {
-            return None;
-        }
-        // On the line itself there is no normal: step to the left of the walker's way.
-        let n = if d > 1e-6 { (q - c) * (1.0 / d) } else { P2::new(-seg.y, seg.x) * (1.0 / seg.length()) };
-        Some((short, n))
-    }
-
     /// True cost of a plan and what it violates.
     fn evaluate(&self, p: &MpcProblem<'_>, u: &[(f64, f64)], ro: &Rollout) -> Merit {
         let c = &self.cfg;
@@ -373,13 +342,6 @@ impl Mpc {
                 }
                 if social && let Some((pc, _)) = self.proxemic(o, j, q) {
                     cost += self.social_stride() * pc;
-                }
-            }
-        }
-        if let (Some(lane), Some(&end)) = (&c.lane, ro.pos.last()) {
-            for o in others {
-                if let Some((short, _)) = self.lane_shortfall(o, p.radius, end) {
-                    cost += lane.weight * short * short;
                 }
             }
         }
@@ -510,15 +472,6 @@ impl Mpc {
                     let g = ro.along(j, gphi);
                     let w = self.social_stride();
                     add_row(&mut hess, &mut grad, &g, 0.5 * w * pc, -w * pc);
-                }
-            }
-        }
-        if let (Some(lane), Some(&end)) = (&c.lane, ro.pos.last()) {
-            let j = ro.pos.len() - 1;
-            for o in others {
-                if let Some((short, n)) = self.lane_shortfall(o, p.radius, end) {
-                    // w (short − nᵀJδ)²: Gauss-Newton on the shortfall, linear in the plan's end.
-                    add_row(&mut hess, &mut grad, &ro.along(j, n), lane.weight, -2.0 * lane.weight * short);
                 }
             }
         }
