@@ -19,7 +19,10 @@
 //!
 //! A ghost replays a run that never saw this one's live agents, so with [`RnnPredictor::blind_ghosts`]
 //! a ghost's window holds only other ghosts as neighbours: the network, which learnt that people
-//! make way for whoever is near, would otherwise forecast a ghost stepping round the robot.
+//! make way for whoever is near, would otherwise forecast a ghost stepping round the robot. With
+//! [`RnnPredictor::causal_ghosts`] it holds only the ghosts recorded before it: a room's players
+//! are recorded one after another, each among the ghosts of the earlier ones, and the host numbers
+//! a room's ghosts in that order, so a ghost never reacted to one with a larger id.
 
 use sds_planning::predict::{ConstantVelocity, History, Prediction, Predictor, rollout};
 use sds_planning::{GoalKind, Seen};
@@ -150,6 +153,7 @@ pub struct RnnPredictor {
     refresh: u64,
     cache: Vec<Cached>,
     blind_ghosts: bool,
+    causal_ghosts: bool,
     /// Forward passes run so far (one per model per tick that needed one), for tests and benchmarks.
     pub forward_passes: u64,
 }
@@ -164,13 +168,27 @@ impl RnnPredictor {
 
     /// A predictor that re-runs the network for an agent every `refresh` ticks (1 = every tick).
     pub fn with_refresh(models: ModelSet, refresh: usize) -> Self {
-        Self { models, refresh: refresh.max(1) as u64, cache: Vec::new(), blind_ghosts: false, forward_passes: 0 }
+        Self {
+            models,
+            refresh: refresh.max(1) as u64,
+            cache: Vec::new(),
+            blind_ghosts: false,
+            causal_ghosts: false,
+            forward_passes: 0,
+        }
     }
 
     /// Whether a ghost's window leaves out the live agents (the observer included), whom its
     /// recording never saw; off by default.
     pub fn blind_ghosts(mut self, on: bool) -> Self {
         self.blind_ghosts = on;
+        self
+    }
+
+    /// Whether a ghost's window holds only the ghosts with smaller ids, the ones recorded before
+    /// it, whom alone its recording saw (and none of the live agents); off by default.
+    pub fn causal_ghosts(mut self, on: bool) -> Self {
+        self.causal_ghosts = on;
         self
     }
 
@@ -237,11 +255,12 @@ impl Predictor for RnnPredictor {
             let mut windows = Vec::with_capacity(members.len() * cfg.window_len());
             for &i in members {
                 let (id, target) = (&tracks[i].0, &tracks[i].1);
-                let only_ghosts = self.blind_ghosts && ghost[i];
+                let only_ghosts = (self.blind_ghosts || self.causal_ghosts) && ghost[i];
+                let only_earlier = self.causal_ghosts && ghost[i];
                 let others: Vec<Neighbour<'_>> = tracks
                     .iter()
                     .zip(&ghost)
-                    .filter(|((o, _), g)| o != id && (**g || !only_ghosts))
+                    .filter(|((o, _), g)| o != id && (**g || !only_ghosts) && (!only_earlier || o < id))
                     .map(|((o, p), _)| Neighbour { id: *o, points: p.as_slice() })
                     .collect();
                 let goal = current[i].1.last().and_then(|s| s.goal);

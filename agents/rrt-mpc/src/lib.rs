@@ -35,6 +35,8 @@
 //! on, instead of by the network; 0 never; at most 600, and the history reaches that far back);
 //! `blind_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the other ghosts as
 //! neighbours, since its recording never saw this run's live agents, the robot included);
+//! `causal_ghosts` (`false`; `true`: with `rnn`, a ghost's window holds only the ghosts with
+//! smaller ids, those recorded before it in its room, whom alone its recording met);
 //! `restart_path` (`true`; both presets: a new global path starts from where the disc is when
 //! RRT* finishes, not from where it stood when RRT* began: straight to the path's second
 //! waypoint when that is in sight, else joining the first leg where it passes nearest; `false`
@@ -429,6 +431,7 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
     // Read whatever the predictor, so a bad value is an error even where it would not act. Off by
     // default: on validation rooms it changed nothing beyond noise (docs/RESULTS.md, "Eighth round").
     let blind: bool = param(config, "blind_ghosts", false)?;
+    let causal: bool = param(config, "causal_ghosts", false)?;
     if name == "oracle" {
         let asset = config.assets.iter().find(|a| a.name == "oracle-ghosts").ok_or(
             "predictor `oracle` needs the ghosts' recordings, which the host attaches only to agents \
@@ -457,7 +460,11 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
     // Each agent passes through the network every `rnn_refresh` ticks, staggered by id; in between
     // its cached forecast is shifted and rolled out from its newest pose. 12 ticks is one MPC step.
     let refresh = count(config, "rnn_refresh", 12, 1)?;
-    Ok((Box::new(RnnPredictor::with_refresh(models, refresh).blind_ghosts(blind)), ticks, forecast))
+    Ok((
+        Box::new(RnnPredictor::with_refresh(models, refresh).blind_ghosts(blind).causal_ghosts(causal)),
+        ticks,
+        forecast,
+    ))
 }
 
 /// Moves each reference point that a predicted neighbour will occupy at that step sideways off
@@ -526,8 +533,9 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 41] = [
+pub const PARAMETERS: [&str; 42] = [
     "blind_ghosts",
+    "causal_ghosts",
     "clearance",
     "closing_escape",
     "closing_gap",

@@ -218,6 +218,11 @@ fn a_residual_model_adds_the_baseline_action() {
 /// A ghost (1) and a live agent (2), both seeking the green gem, a ghost (3) beside them, and the
 /// observer standing at `me`.
 fn mixed_history(me: f64) -> History {
+    mixed_history_with(me, 60.0)
+}
+
+/// [`mixed_history`] with ghost 3 starting at `x3`.
+fn mixed_history_with(me: f64, x3: f64) -> History {
     let mut h = History::new(60);
     for t in 0..40u64 {
         let x = t as f64;
@@ -227,7 +232,7 @@ fn mixed_history(me: f64) -> History {
             [
                 (1, Seen { ghost: true, ..seen(t, 100.0 + x, Some(GoalKind::GreenGem)) }),
                 (2, seen(t, 200.0 + x, Some(GoalKind::GreenGem))),
-                (3, Seen { ghost: true, ..seen(t, 60.0 + x, Some(GoalKind::RedGem)) }),
+                (3, Seen { ghost: true, ..seen(t, x3 + x, Some(GoalKind::RedGem)) }),
             ],
         );
     }
@@ -245,4 +250,19 @@ fn a_blind_ghost_is_forecast_without_the_live_agents() {
     assert_ne!(near[1], far[1], "the live agent's forecast ignores the observer");
     let (near, far) = (forecast(false, 150.0), forecast(false, 500.0));
     assert_ne!(near[0], far[0], "without the option the ghost's window holds the observer, so this test shows nothing");
+}
+
+// Ghost 1 was recorded before ghost 3 and never met it: with `causal_ghosts` its forecast is the
+// same wherever ghost 3 walks and wherever the observer stands.
+#[test]
+fn a_causal_ghost_is_forecast_among_the_earlier_ghosts_only() {
+    let set = || ModelSet::from_blobs(&[model(GoalKind::GreenGem, 5).to_bytes()]).unwrap();
+    let forecast = |causal: bool, me: f64, x3: f64| {
+        RnnPredictor::new(set()).causal_ghosts(causal).predict(&mixed_history_with(me, x3), 60)
+    };
+    let (near, far, moved) = (forecast(true, 150.0, 60.0), forecast(true, 500.0, 60.0), forecast(true, 150.0, 80.0));
+    assert_eq!(near[0], far[0], "the causal ghost's forecast moved with the observer");
+    assert_eq!(near[0], moved[0], "the causal ghost's forecast moved with a ghost recorded after it");
+    let (near, moved) = (forecast(false, 150.0, 60.0), forecast(false, 150.0, 80.0));
+    assert_ne!(near[0], moved[0], "without the option the later ghost is in the window, so this test shows nothing");
 }
