@@ -258,7 +258,9 @@ fn walks_round_a_standing_agent_on_the_straight_line() {
 fn an_unknown_parameter_refuses_to_play_naming_it() {
     let err = RrtMpc::init(config(0, green(), &[("wall_strid", "3")])).err().unwrap_or_default();
     assert!(
-        err.starts_with("params.wall_strid: unknown parameter (known: blind_ghosts, clearance, closing_escape,"),
+        err.starts_with(
+            "params.wall_strid: unknown parameter (known: blind_ghosts, causal_ghosts, clearance, closing_escape,"
+        ),
         "{err}"
     );
 }
