@@ -374,3 +374,38 @@ fn warm_starts_across_ticks_keep_the_planner_deterministic() {
     // The carried plan and trust region are state, not a clock: two runs agree to the bit.
     assert_eq!(warm_run(60), warm_run(60));
 }
+
+/// Refining each KKT solve (clarabel's iterative refinement) is off in the social preset to save
+/// a quarter of the tail tick's fuel; the QPs it leaves unrefined still solve to the same plan.
+#[test]
+fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
+    let spots = [
+        (265.0, 323.0, -90.0, 0.3),
+        (243.0, 318.0, -60.0, 0.2),
+        (287.0, 320.0, -120.0, 0.2),
+        (262.0, 343.0, -90.0, 0.5),
+        (240.0, 340.0, -45.0, 0.4),
+        (290.0, 345.0, -135.0, 0.3),
+        (270.0, 277.0, 90.0, 0.3),
+        (200.0, 280.0, 0.0, 1.5),
+        (330.0, 260.0, 180.0, 1.0),
+    ];
+    let map = rooms(15.0);
+    let crowd = jam(&spots);
+    let mut solved = 0;
+    for (i, (x, y)) in [(265.0, 300.0), (200.0, 250.0), (240.0, 230.0), (300.0, 240.0), (265.0, 200.0), (150.0, 260.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let s = State { x, y, theta: 30.0 * i as f64 };
+        let reference = jam_reference(s);
+        let problem = jam_problem(s, &reference, &map, &crowd);
+        let refined = Mpc::new(MpcConfig { qp_refine: true, ..MpcConfig::social() }).solve(&problem);
+        let plain = Mpc::new(MpcConfig { qp_refine: false, ..MpcConfig::social() }).solve(&problem);
+        assert_eq!((plain.status, plain.qps), (refined.status, refined.qps), "at {s:?}");
+        let gap = (plain.action.0 - refined.action.0).abs().max((plain.action.1 - refined.action.1).abs());
+        assert!(gap < 1e-3, "at {s:?}: {:?} unrefined against {:?} refined", plain.action, refined.action);
+        solved += usize::from(matches!(plain.status, sds_planning::mpc::MpcStatus::Solved { .. }));
+    }
+    assert!(solved >= 3, "only {solved} of the scenes were solved by SCP, not filtered");
+}

@@ -21,7 +21,8 @@
 //! they block it, 0.2; 0 never does); the SCP's `warm_shift` (start each tick from the last
 //! plan moved on by one tick), `warm_trust` (and from the trust region the last tick ended
 //! with), `wall_stride` (ticks between two ticks whose wall half-planes enter the QP) and
-//! `qp_equilibrate` (clarabel rescales each QP); the closing guard's `closing_gap` (px beyond
+//! `qp_equilibrate` (clarabel rescales each QP), `qp_refine` (clarabel refines each KKT solve;
+//! social `false`, faithful `true`); the closing guard's `closing_gap` (px beyond
 //! contact inside which the action applied may not move towards a neighbour: it is halved, or
 //! the disc stands; social 2, faithful 0, which turns it off), `closing_standing_gap` (the gap
 //! from someone standing, at most `closing_gap`, growing to it at 1 px/tick; social 0.5) and
@@ -204,6 +205,7 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         warm_shift: param(config, "warm_shift", d.warm_shift)?,
         warm_trust: param(config, "warm_trust", d.warm_trust)?,
         qp_equilibrate: param(config, "qp_equilibrate", d.qp_equilibrate)?,
+        qp_refine: param(config, "qp_refine", d.qp_refine)?,
         wall_stride: count(config, "wall_stride", d.wall_stride, 1)?,
         closing_gap: number(config, "closing_gap", d.closing_gap, 0.0, true)?,
         closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
@@ -533,7 +535,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 42] = [
+pub const PARAMETERS: [&str; 43] = [
     "blind_ghosts",
     "causal_ghosts",
     "clearance",
@@ -556,6 +558,7 @@ pub const PARAMETERS: [&str; 42] = [
     "proxemic_weight",
     "q_c",
     "qp_equilibrate",
+    "qp_refine",
     "quick_start",
     "reference_gap",
     "restart_path",

@@ -40,6 +40,9 @@ pub struct MpcConfig {
     pub warm_trust: bool,
     /// Let clarabel rescale (equilibrate) each QP before solving it.
     pub qp_equilibrate: bool,
+    /// Let clarabel refine each KKT solve iteratively (to 1e-13) against the regularisation it
+    /// adds; without it every interior-point step solves the regularised system as factored.
+    pub qp_refine: bool,
     /// Ticks between two ticks whose wall half-planes enter the QP (the first tick always
     /// does); the merit still checks the wall margin at every tick.
     pub wall_stride: usize,
@@ -132,6 +135,7 @@ impl MpcConfig {
             warm_shift: false,
             warm_trust: false,
             qp_equilibrate: true,
+            qp_refine: true,
             wall_stride: 1,
             closing_gap: 0.0,
             closing_standing_gap: 2.0,
@@ -171,6 +175,10 @@ impl MpcConfig {
             warm_shift: false,
             warm_trust: false,
             qp_equilibrate: false,
+            // Chosen for the tick's cost (docs/RESULTS.md, "Thirteenth round"): refining each
+            // KKT solve to 1e-13 is a quarter of the tail tick's fuel, for a QP that only needs
+            // 1e-6 and whose model is first-order accurate anyway.
+            qp_refine: false,
             wall_stride: 3,
             // Chosen on validation rooms (docs/RESULTS.md, "The closing guard"): within 2 px of
             // contact with someone walking (0.5 px with someone standing) the applied action may

@@ -553,6 +553,7 @@ impl Mpc {
             tol_gap_abs: 1e-6,
             tol_gap_rel: 1e-6,
             tol_feas: 1e-6,
+            iterative_refinement_enable: c.qp_refine,
             ..DefaultSettings::default()
         };
         let Ok(mut solver) = DefaultSolver::new(&p_mat, &q_full, &a_mat, &b, &[NonnegativeConeT(m)], settings) else {
