@@ -156,6 +156,9 @@ pub struct AgentSummary {
     pub at_fault_rate: Estimate,
     /// At-fault contact onsets per episode.
     pub at_fault_contacts: Estimate,
+    /// Share of episodes in which a contact began after the start: by anyone's move or on the
+    /// agent standing, not one present from the tick one of the two appeared ([`BlameCounts::started`]).
+    pub started_contact_rate: Estimate,
     /// Share of episodes that timed out.
     pub timeout_rate: Estimate,
     /// Share of episodes that faulted.
@@ -208,6 +211,7 @@ pub fn summarize(episodes: &[Vec<AgentMetrics>]) -> Vec<AgentSummary> {
                 any_collision_rate: rate(&|m| m.collisions.with_people() > 0),
                 at_fault_rate: rate(&|m| m.contact_blame.agent > 0),
                 at_fault_contacts: mean(&|m| Some(f64::from(m.contact_blame.agent))),
+                started_contact_rate: rate(&|m| m.contact_blame.started() > 0),
                 timeout_rate: rate(&|m| m.outcome == Outcome::Timeout),
                 fault_rate: rate(&|m| m.outcome == Outcome::Fault),
                 time_to_goal: mean(&|m| m.time_to_goal),

@@ -173,6 +173,14 @@ pub struct BlameCounts {
     pub at_spawn: u32,
 }
 
+impl BlameCounts {
+    /// Onsets that somebody's move began: at fault, the other's, or on the agent standing; not a
+    /// contact present from the tick one of them appeared.
+    pub fn started(&self) -> u32 {
+        self.agent + self.other + self.standing
+    }
+}
+
 /// Who closed in at the onset of a contact between `me` and `other`, from their positions on
 /// the tick before (`*_before`) and at the onset tick.
 pub fn contact_blame(me_before: Vec2, me: Vec2, other_before: Vec2, other: Vec2) -> ContactBlame {

@@ -119,3 +119,23 @@ fn time_to_collision_of_discs_at_constant_velocity() {
         time_to_collision(o, Vec2::new(2.0, 0.0), Vec2::new(100.0, 30.0), Vec2::new(-2.0, 0.0), 20.0).is_infinite()
     );
 }
+
+#[test]
+fn a_contact_present_at_spawn_touches_but_begins_none_and_a_return_begins_one() {
+    // A ghost walks east from under the agent's fixed start, where the agent stands; in the first
+    // recording it walks on, in the second it stops 40 px on and walks back into the agent.
+    let ghost = |back: bool| -> Vec<Arc<Recording>> {
+        let mut script = vec![Action::Unicycle { v_p: 1.0, v_r: 0.0 }; 40];
+        script.extend(vec![Action::Unicycle { v_p: 0.0, v_r: 0.0 }; 10]);
+        script.extend(vec![Action::Unicycle { v_p: if back { -1.0 } else { 1.0 }, v_r: 0.0 }; 40]);
+        let first = episode(&[agent(155.0, 300.0, 0.0)], &[], vec![Box::new(Scripted::new(script))]);
+        first.recordings.into_iter().map(Arc::new).collect()
+    };
+    let leaves = episode(&[agent(150.0, 300.0, 90.0)], &ghost(false), vec![walk(0.0, 120)]);
+    let returns = episode(&[agent(150.0, 300.0, 90.0)], &ghost(true), vec![walk(0.0, 120)]);
+    let (a, b) = (&leaves.metrics[0], &returns.metrics[0]);
+    assert_eq!((a.contact_blame.at_spawn, a.contact_blame.started()), (1, 0), "{}", render(a));
+    assert_eq!((b.contact_blame.at_spawn, b.contact_blame.started()), (1, 1), "{}", render(b));
+    let s = &sds_core::metrics::summarize(&[leaves.metrics.clone(), returns.metrics.clone()])[0];
+    assert_eq!((s.any_collision_rate.mean, s.started_contact_rate.mean), (1.0, 0.5));
+}

@@ -8,7 +8,10 @@
 //! and when the social player's grid began to work out its cell costs and moves once and its
 //! `isolate` choice to cut the field from itself where no spot can win (the same choices, less
 //! fuel; only the `social` rows' fuel moved), and when contacts that began with one disc
-//! appearing on the other got their own count (`contact_blame.at_spawn`, 0 in every row here).
+//! appearing on the other got their own count (`contact_blame.at_spawn`, 0 in every row here),
+//! and when the tables, summaries and CSVs gained the share of runs in which a contact began
+//! (`started_contact_rate`, "contact began"), `at_spawn_contacts` and its paired McNemar test: only
+//! those fields and columns were added.
 
 use std::path::Path;
 use std::process::Command;

@@ -15,9 +15,10 @@ struct Panel {
     get: fn(&Row) -> &Interval,
 }
 
-const PANELS: [Panel; 8] = [
+const PANELS: [Panel; 9] = [
     Panel { title: "success rate", rate: true, get: |r| &r.success_rate },
     Panel { title: "runs with a collision", rate: true, get: |r| &r.collision_rate },
+    Panel { title: "runs where a contact began", rate: true, get: |r| &r.started_contact_rate },
     Panel { title: "runs where it closed in (at fault)", rate: true, get: |r| &r.at_fault_rate },
     Panel { title: "personal-space compliance", rate: true, get: |r| &r.personal_space_compliance },
     Panel { title: "time to goal (s)", rate: false, get: |r| &r.time_to_goal },

@@ -80,6 +80,11 @@ pub struct Row {
     pub at_fault_contacts: Interval,
     /// Contact onsets where the other closed in, per run.
     pub other_contacts: Interval,
+    /// Share of runs in which a contact began after the start, whoever closed in (a contact
+    /// present from the tick one of the two appeared does not count; see `at_spawn_contacts`).
+    pub started_contact_rate: Interval,
+    /// Contacts present from the tick one of the two appeared (nobody closed in), per run.
+    pub at_spawn_contacts: Interval,
     /// Smallest time to collision, seconds (runs ever on a collision course).
     pub min_ttc: Interval,
     /// Share of running time with nobody inside personal space.
@@ -109,6 +114,8 @@ pub struct Comparison {
     pub contact: McNemar,
     /// McNemar's test on "closed in on someone" (an at-fault contact).
     pub at_fault: McNemar,
+    /// McNemar's test on "a contact began after the start" (`Row::started_contact_rate`).
+    pub started_contact: McNemar,
     /// Closest approach, A minus B, px, on pairs where both met someone.
     pub min_distance: PairedDiff,
     /// Time inside personal space, A minus B, seconds.
@@ -195,6 +202,8 @@ fn row(plan: &Tournament, scenario: &str, entrant: usize, runs: &[&EntrantResult
         at_fault_rate: social_rate(runs, |m| m.at_fault > 0, b, seed("at_fault")),
         at_fault_contacts: mean("at_fault_contacts", &|r| r.social.map(|m| f64::from(m.at_fault))),
         other_contacts: mean("other_contacts", &|r| r.social.map(|m| f64::from(m.other_closed_in + m.standing))),
+        started_contact_rate: social_rate(runs, |m| m.started() > 0, b, seed("started_contact")),
+        at_spawn_contacts: mean("at_spawn_contacts", &|r| r.social.map(|m| f64::from(m.at_spawn))),
         min_ttc: mean("min_ttc", &|r| r.social.and_then(|m| m.min_ttc)),
         personal_space_compliance: mean("personal_space_compliance", &|r| {
             r.social.map(|m| m.personal_space_compliance)
@@ -242,6 +251,8 @@ fn compare(plan: &Tournament, scenario: &str, a: usize, b: usize, runs: &Runs<'_
     let contact: Vec<(bool, bool)> = paired.iter().map(|(x, y)| (touched(x), touched(y))).collect();
     let at_fault: Vec<(bool, bool)> =
         paired.iter().filter_map(|(x, y)| Some((x.social?.at_fault > 0, y.social?.at_fault > 0))).collect();
+    let started: Vec<(bool, bool)> =
+        paired.iter().filter_map(|(x, y)| Some((x.social?.started() > 0, y.social?.started() > 0))).collect();
     let closest: Vec<f64> = paired.iter().filter_map(|(x, y)| Some(x.min_distance? - y.min_distance?)).collect();
     let space: Vec<f64> = paired.iter().map(|(x, y)| x.personal_space_time - y.personal_space_time).collect();
     let seed = |metric: &str| {
@@ -260,6 +271,7 @@ fn compare(plan: &Tournament, scenario: &str, a: usize, b: usize, runs: &Runs<'_
         ),
         contact: mcnemar(&contact),
         at_fault: mcnemar(&at_fault),
+        started_contact: mcnemar(&started),
         min_distance: paired_bootstrap(&closest, plan.bootstrap, seed("min_distance")),
         personal_space: paired_bootstrap(&space, plan.bootstrap, seed("personal_space")),
     }
@@ -345,6 +357,7 @@ pub fn table(s: &Summary) -> String {
         "n",
         "success",
         "collided",
+        "contact began",
         "at fault",
         "timeout",
         "fault",
@@ -365,6 +378,7 @@ pub fn table(s: &Summary) -> String {
                 r.episodes.to_string(),
                 pct(&r.success_rate),
                 pct(&r.collision_rate),
+                pct(&r.started_contact_rate),
                 pct(&r.at_fault_rate),
                 pct(&r.timeout_rate),
                 pct(&r.fault_rate),
@@ -481,7 +495,7 @@ type Getter = fn(&Row) -> &Interval;
 
 /// `summary.csv`: one leaderboard row per line; each metric as `m`, `m_lo`, `m_hi`, `m_n`.
 pub fn csv(s: &Summary) -> String {
-    let metrics: [(&str, Getter); 18] = [
+    let metrics: [(&str, Getter); 20] = [
         ("success_rate", |r| &r.success_rate),
         ("collision_rate", |r| &r.collision_rate),
         ("collision_end_rate", |r| &r.collision_end_rate),
@@ -500,6 +514,8 @@ pub fn csv(s: &Summary) -> String {
         ("personal_space_compliance", |r| &r.personal_space_compliance),
         ("path_irregularity", |r| &r.path_irregularity),
         ("mean_jerk", |r| &r.mean_jerk),
+        ("started_contact_rate", |r| &r.started_contact_rate),
+        ("at_spawn_contacts", |r| &r.at_spawn_contacts),
     ];
     let mut out = String::from("scenario,rank,entrant,kind,episodes");
     for (m, _) in &metrics {
@@ -528,13 +544,13 @@ pub fn csv(s: &Summary) -> String {
 /// `comparisons.csv`: one pairwise comparison per line.
 pub fn comparisons_csv(s: &Summary) -> String {
     let mut out = String::from(
-        "scenario,a,b,pairs,a_only,b_only,mcnemar_p_exact,mcnemar_p_mid,time_to_goal_diff,time_to_goal_diff_lo,time_to_goal_diff_hi,time_to_goal_pairs,time_to_goal_p,contact_a_only,contact_b_only,contact_p_exact,min_distance_diff,min_distance_diff_lo,min_distance_diff_hi,min_distance_pairs,min_distance_p,personal_space_diff,personal_space_diff_lo,personal_space_diff_hi,personal_space_p,at_fault_a_only,at_fault_b_only,at_fault_p_exact\n",
+        "scenario,a,b,pairs,a_only,b_only,mcnemar_p_exact,mcnemar_p_mid,time_to_goal_diff,time_to_goal_diff_lo,time_to_goal_diff_hi,time_to_goal_pairs,time_to_goal_p,contact_a_only,contact_b_only,contact_p_exact,min_distance_diff,min_distance_diff_lo,min_distance_diff_hi,min_distance_pairs,min_distance_p,personal_space_diff,personal_space_diff_lo,personal_space_diff_hi,personal_space_p,at_fault_a_only,at_fault_b_only,at_fault_p_exact,started_contact_a_only,started_contact_b_only,started_contact_p_exact\n",
     );
     for c in &s.comparisons {
         let (m, t) = (&c.success, &c.time_to_goal);
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv_field(&c.scenario),
             csv_field(&c.a),
             csv_field(&c.b),
@@ -562,7 +578,10 @@ pub fn comparisons_csv(s: &Summary) -> String {
             cell(c.personal_space.p),
             c.at_fault.a_only,
             c.at_fault.b_only,
-            cell(c.at_fault.p_exact)
+            cell(c.at_fault.p_exact),
+            c.started_contact.a_only,
+            c.started_contact.b_only,
+            cell(c.started_contact.p_exact)
         );
     }
     out
@@ -580,4 +599,100 @@ pub fn write(dir: &Path, s: &Summary) -> Result<()> {
     std::fs::create_dir_all(dir.join("plots")).with_context(|| format!("creating {}/plots", dir.display()))?;
     w("plots/metrics.svg", &super::plot::bar_chart(s)?)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tournament::results::{Contacts, LINE_FORMAT, VERSION};
+    use sds_core::goal::GoalKind;
+
+    fn plan() -> Tournament {
+        let entrants: Vec<serde_json::Value> = ["a", "b"]
+            .map(|l| {
+                serde_json::json!({ "label": l, "kind": "k", "params": [], "assets": [],
+                    "budgets": { "init_fuel": null, "act_fuel": null, "memory_mib": null } })
+            })
+            .into();
+        serde_json::from_value(serde_json::json!({
+            "name": "t", "description": "", "seed": 7, "bootstrap": 200, "plot_episodes": [],
+            "replays": "none",
+            "entrants": entrants,
+            "scenarios": [{ "label": "s", "scenario": "s.toml", "room": "", "slots": ["robot"],
+                            "mode": "solo", "episodes": 4 }]
+        }))
+        .unwrap()
+    }
+
+    /// A run whose contacts split as (at fault, other, standing, at spawn).
+    fn run(entrant: &str, (at_fault, other_closed_in, standing, at_spawn): (u32, u32, u32, u32)) -> EntrantResult {
+        EntrantResult {
+            entrant: entrant.into(),
+            kind: "k".into(),
+            slot: "robot".into(),
+            goal: GoalKind::GreenGem,
+            outcome: Outcome::Success,
+            time_to_goal: Some(5.0),
+            time: 5.0,
+            path_length: 400.0,
+            collisions: Contacts { wall: 0, agent: 0, ghost: at_fault + other_closed_in + standing + at_spawn },
+            min_distance: Some(18.0),
+            personal_space_time: 0.0,
+            social: Some(SocialMetrics {
+                at_fault,
+                other_closed_in,
+                standing,
+                at_spawn,
+                min_ttc: None,
+                personal_space_compliance: 1.0,
+                path_irregularity: 0.0,
+                mean_jerk: None,
+            }),
+            fuel: None,
+            fault: None,
+            replay: None,
+        }
+    }
+
+    #[test]
+    fn a_contact_present_at_spawn_touches_but_begins_no_contact() {
+        let plan = plan();
+        let splits = [
+            ((0, 0, 0, 1), (0, 0, 0, 0)),
+            ((0, 0, 1, 1), (0, 0, 0, 1)),
+            ((0, 1, 0, 0), (0, 0, 0, 0)),
+            ((0, 0, 0, 0), (1, 0, 0, 0)),
+        ];
+        let lines: Vec<EpisodeLine> = schedule(&plan)
+            .into_iter()
+            .filter(|u| u.index < 4)
+            .map(|u| {
+                let (a, b) = splits[u.index as usize];
+                let (label, split) = if u.placement[0].0 == 0 { ("a", a) } else { ("b", b) };
+                EpisodeLine {
+                    format: LINE_FORMAT.into(),
+                    version: VERSION,
+                    id: u.id,
+                    scenario: "s".into(),
+                    episode: u.index,
+                    seed: u.seed,
+                    ghost_room: None,
+                    ghosts: 0,
+                    ticks: 300,
+                    spawn_error: None,
+                    entrants: vec![run(label, split)],
+                }
+            })
+            .collect();
+        let s = summarize(&plan, &lines).unwrap();
+        let row = |l: &str| s.leaderboard.iter().find(|r| r.entrant == l).unwrap();
+        assert_eq!((row("a").collision_rate.mean, row("a").started_contact_rate.mean), (0.75, 0.5));
+        assert_eq!((row("b").collision_rate.mean, row("b").started_contact_rate.mean), (0.5, 0.25));
+        assert_eq!((row("a").at_spawn_contacts.mean, row("b").at_spawn_contacts.mean), (0.5, 0.25));
+        let c = &s.comparisons[0];
+        assert_eq!((c.contact.a_only, c.contact.b_only), (2, 1));
+        assert_eq!((c.started_contact.a_only, c.started_contact.b_only), (2, 1));
+        assert!(csv(&s).lines().next().unwrap().ends_with("started_contact_rate_n,at_spawn_contacts,at_spawn_contacts_lo,at_spawn_contacts_hi,at_spawn_contacts_n,success_wilson_lo,success_wilson_hi"));
+        assert!(comparisons_csv(&s).lines().nth(1).unwrap().ends_with(",2,1,1"), "{}", comparisons_csv(&s));
+    }
 }

@@ -94,6 +94,13 @@ pub struct SocialMetrics {
     pub mean_jerk: Option<f64>,
 }
 
+impl SocialMetrics {
+    /// Contact onsets that somebody's move began (all but `at_spawn`).
+    pub fn started(&self) -> u32 {
+        self.at_fault + self.other_closed_in + self.standing
+    }
+}
+
 /// A fault as recorded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
