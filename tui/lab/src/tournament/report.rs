@@ -429,6 +429,8 @@ pub fn table(s: &Summary) -> String {
             "a vs b",
             "touched only a / only b",
             "mcnemar p",
+            "contact began only a / only b",
+            "mcnemar p",
             "at fault only a / only b",
             "mcnemar p",
             "closest a-b px",
@@ -445,6 +447,8 @@ pub fn table(s: &Summary) -> String {
                     format!("{} vs {}", c.a, c.b),
                     format!("{} / {}", c.contact.a_only, c.contact.b_only),
                     p_value(c.contact.p_exact),
+                    format!("{} / {}", c.started_contact.a_only, c.started_contact.b_only),
+                    p_value(c.started_contact.p_exact),
                     format!("{} / {}", c.at_fault.a_only, c.at_fault.b_only),
                     p_value(c.at_fault.p_exact),
                     paired_cell(&c.min_distance, 1),
@@ -694,5 +698,7 @@ mod tests {
         assert_eq!((c.started_contact.a_only, c.started_contact.b_only), (2, 1));
         assert!(csv(&s).lines().next().unwrap().ends_with("started_contact_rate_n,at_spawn_contacts,at_spawn_contacts_lo,at_spawn_contacts_hi,at_spawn_contacts_n,success_wilson_lo,success_wilson_hi"));
         assert!(comparisons_csv(&s).lines().nth(1).unwrap().ends_with(",2,1,1"), "{}", comparisons_csv(&s));
+        let t = table(&s);
+        assert!(t.contains("contact began only a / only b"), "{t}");
     }
 }
