@@ -164,24 +164,26 @@ fn jam_problem<'a>(s: State, reference: &'a [P2], map: &'a Obstacles, crowd: &'a
     MpcProblem { state: s, last_action: (0.0, 0.0), radius: 10.0, reference, map, others: crowd }
 }
 
+/// People in and round the west passage's north mouth: (x, y, heading, speed).
+const JAM: [(f64, f64, f64, f64); 11] = [
+    (265.0, 323.0, -90.0, 0.3),
+    (243.0, 318.0, -60.0, 0.2),
+    (287.0, 320.0, -120.0, 0.2),
+    (262.0, 343.0, -90.0, 0.5),
+    (240.0, 340.0, -45.0, 0.4),
+    (290.0, 345.0, -135.0, 0.3),
+    (270.0, 277.0, 90.0, 0.3),
+    (255.0, 255.0, 80.0, 0.5),
+    (230.0, 360.0, -30.0, 0.2),
+    (300.0, 365.0, -150.0, 0.2),
+    (265.0, 370.0, -90.0, 0.5),
+];
+
 #[test]
 fn in_a_jam_the_row_budget_cuts_the_ticks_qps() {
     // Eleven people in and round the west passage's north mouth, the disc inside it.
-    let spots = [
-        (265.0, 323.0, -90.0, 0.3),
-        (243.0, 318.0, -60.0, 0.2),
-        (287.0, 320.0, -120.0, 0.2),
-        (262.0, 343.0, -90.0, 0.5),
-        (240.0, 340.0, -45.0, 0.4),
-        (290.0, 345.0, -135.0, 0.3),
-        (270.0, 277.0, 90.0, 0.3),
-        (255.0, 255.0, 80.0, 0.5),
-        (230.0, 360.0, -30.0, 0.2),
-        (300.0, 365.0, -150.0, 0.2),
-        (265.0, 370.0, -90.0, 0.5),
-    ];
     let map = rooms(15.0);
-    let crowd = jam(&spots);
+    let crowd = jam(&JAM);
     let s = State { x: 265.0, y: 300.0, theta: 90.0 };
     let reference = jam_reference(s);
     let problem = jam_problem(s, &reference, &map, &crowd);
@@ -379,17 +381,9 @@ fn warm_starts_across_ticks_keep_the_planner_deterministic() {
 /// a quarter of the tail tick's fuel; the QPs it leaves unrefined still solve to the same plan.
 #[test]
 fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
-    let spots = [
-        (265.0, 323.0, -90.0, 0.3),
-        (243.0, 318.0, -60.0, 0.2),
-        (287.0, 320.0, -120.0, 0.2),
-        (262.0, 343.0, -90.0, 0.5),
-        (240.0, 340.0, -45.0, 0.4),
-        (290.0, 345.0, -135.0, 0.3),
-        (270.0, 277.0, 90.0, 0.3),
-        (200.0, 280.0, 0.0, 1.5),
-        (330.0, 260.0, 180.0, 1.0),
-    ];
+    // Seven of the jam's people and two walking across the west room below the passage.
+    let mut spots = JAM[..7].to_vec();
+    spots.extend([(200.0, 280.0, 0.0, 1.5), (330.0, 260.0, 180.0, 1.0)]);
     let map = rooms(15.0);
     let crowd = jam(&spots);
     let mut solved = 0;
