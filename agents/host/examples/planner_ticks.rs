@@ -184,6 +184,23 @@ fn sdk_config(params: &[(String, String)], assets: &[(String, Vec<u8>)]) -> sds_
     }
 }
 
+/// A fingerprint of every action's bits (FNV-1a), to check that a change moved no action.
+struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv {
+    fn add(&mut self, x: f64) {
+        for b in x.to_bits().to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
 fn summary(label: &str, mut times: Vec<f64>) -> f64 {
     times.sort_by(f64::total_cmp);
     let q = |f: f64| times[((times.len() - 1) as f64 * f).round() as usize];
@@ -213,6 +230,7 @@ fn main() {
     let mut scene = Scene::new();
     let mut times = Vec::new();
     let mut fuel = Vec::new();
+    let mut actions = Fnv::default();
     for tick in 0..WARMUP + ticks {
         let obs = scene.core(tick as u64);
         let t0 = Instant::now();
@@ -222,16 +240,20 @@ fn main() {
             fuel.push(out.fuel.unwrap_or(0) as f64 / 1e3);
         }
         let Action::Unicycle { v_p, v_r } = out.action else { panic!("unicycle action expected") };
+        actions.add(v_p);
+        actions.add(v_r);
         scene.advance((v_p, v_r));
     }
     let wasm_median = summary("wasm", times);
     fuel.sort_by(f64::total_cmp);
     let q = |f: f64| fuel[((fuel.len() - 1) as f64 * f).round() as usize];
     println!("  fuel: median {:.0} k, p99 {:.0} k, max {:.0} k per tick", q(0.5), q(0.99), q(1.0));
+    println!("  actions: {:016x}", actions.0);
 
     let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params, &assets)).unwrap();
     let mut scene = Scene::new();
     let mut times = Vec::new();
+    let mut native_actions = Fnv::default();
     for tick in 0..WARMUP + ticks {
         let obs = scene.sdk(tick as u64);
         let t0 = Instant::now();
@@ -240,8 +262,13 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e6);
         }
         let sds_sdk::Motion::Unicycle(a) = out.motion else { panic!("unicycle action expected") };
+        native_actions.add(a.v_p);
+        native_actions.add(a.v_r);
         scene.advance((a.v_p, a.v_r));
     }
     let native_median = summary("native", times);
+    // The two fingerprints differ from each other (the sandbox's libm is not the system's), but
+    // a speed-up that claims to change no action must leave each as it was.
+    println!("  actions: {:016x}", native_actions.0);
     println!("wasm / native median: {:.2}", wasm_median / native_median);
 }

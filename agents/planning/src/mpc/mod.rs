@@ -129,6 +129,8 @@ pub struct Mpc {
 /// Everything about a plan's rollout the cost and its linearisation need.
 struct Rollout {
     pos: Vec<P2>,
+    /// Ticks per MPC step.
+    step: usize,
     /// ∂(x, y)/∂U: rows 2j and 2j + 1 are tick j's x and y, one column per decision variable.
     jac: DMatrix<f64>,
 }
@@ -138,6 +140,12 @@ impl Rollout {
     fn along(&self, j: usize, dir: P2) -> DVector<f64> {
         let (rx, ry) = (self.jac.row(2 * j), self.jac.row(2 * j + 1));
         (rx * dir.x + ry * dir.y).transpose()
+    }
+
+    /// The decision variables that can move tick `j`: the actions of its step and the earlier
+    /// ones. Beyond them a row of [`Rollout::along`] is exactly zero.
+    fn live(&self, j: usize) -> usize {
+        (2 * (j / self.step + 1)).min(self.jac.ncols())
     }
 }
 
@@ -215,14 +223,18 @@ impl Mpc {
             let (v, w) = u[i];
             if with_jac {
                 let (sin, cos) = s.theta.to_radians().sin_cos();
-                for c in 0..n {
+                // Later steps' actions cannot move this tick: their sensitivities stay exactly
+                // zero, so only the first `live` columns are touched (and the Jacobian keeps
+                // its zeros beyond them, which the QP's rows and rank-one updates skip).
+                let live = 2 * (i + 1);
+                for c in 0..live {
                     sx[c] -= v * sin * st[c];
                     sy[c] += v * cos * st[c];
                 }
                 sx[2 * i] += cos;
                 sy[2 * i] += sin;
                 st[2 * i + 1] += std::f64::consts::PI / 180.0;
-                for c in 0..n {
+                for c in 0..live {
                     jac[(2 * j, c)] = sx[c];
                     jac[(2 * j + 1, c)] = sy[c];
                 }
@@ -230,7 +242,7 @@ impl Mpc {
             s = unicycle_tick(s, v, w);
             pos.push(P2::new(s.x, s.y));
         }
-        Rollout { pos, jac }
+        Rollout { pos, step: k, jac }
     }
 
     fn reference(p: &MpcProblem<'_>, i: usize) -> P2 {
@@ -397,10 +409,17 @@ impl Mpc {
         let mut hess = DMatrix::<f64>::zeros(n, n);
         let mut grad = DVector::<f64>::zeros(n);
         // Adds w·(gᵀδ)² + lin·gᵀδ to the model, with g = nᵀJ (a 1 × n row).
-        let add_row = |hess: &mut DMatrix<f64>, grad: &mut DVector<f64>, g: &DVector<f64>, quad: f64, lin: f64| {
-            grad.axpy(lin, g, 1.0);
+        // Only the first `live` entries of g can be nonzero (Rollout::live); the rest would add
+        // exact zeros, so the update skips them and gives the same bits.
+        let add_row = |hess: &mut DMatrix<f64>,
+                       grad: &mut DVector<f64>,
+                       (g, live): (&DVector<f64>, usize),
+                       quad: f64,
+                       lin: f64| {
+            let g = g.rows(0, live);
+            grad.rows_mut(0, live).axpy(lin, &g, 1.0);
             if quad > 0.0 {
-                hess.ger(2.0 * quad, g, g, 1.0);
+                hess.view_mut((0, 0), (live, live)).ger(2.0 * quad, &g, &g, 1.0);
             }
         };
         // Constraint rows gᵀδ − slack ≤ rhs, with the slack's index for separation rows.
@@ -411,11 +430,14 @@ impl Mpc {
         let mut slacks = 0;
         let mut near = Vec::new();
         for (j, &q) in ro.pos.iter().enumerate() {
+            let live = ro.live(j);
             if (j + 1) % k == 0 {
                 let e = q - Self::reference(p, j / k);
                 // w‖e + Jδ‖² = w‖e‖² + 2w eᵀJδ + w δᵀJᵀJδ, one row per coordinate.
-                add_row(&mut hess, &mut grad, &ro.along(j, P2::new(1.0, 0.0)), c.w_track, 2.0 * c.w_track * e.x);
-                add_row(&mut hess, &mut grad, &ro.along(j, P2::new(0.0, 1.0)), c.w_track, 2.0 * c.w_track * e.y);
+                let gx = ro.along(j, P2::new(1.0, 0.0));
+                let gy = ro.along(j, P2::new(0.0, 1.0));
+                add_row(&mut hess, &mut grad, (&gx, live), c.w_track, 2.0 * c.w_track * e.x);
+                add_row(&mut hess, &mut grad, (&gy, live), c.w_track, 2.0 * c.w_track * e.y);
             }
             let sig_term = |a: P2, d0: f64, hess: &mut DMatrix<f64>, grad: &mut DVector<f64>| {
                 if (q - a).length_sq() > (d0 + 12.0 / c.kappa.max(1e-3)).powi(2) {
@@ -427,7 +449,7 @@ impl Mpc {
                 }
                 let g = ro.along(j, (q - a) * (1.0 / d));
                 let (_, df, ddf) = sigmoid(c.q_c, c.kappa, d, d0);
-                add_row(hess, grad, &g, 0.5 * per_tick * ddf.max(0.0), per_tick * df);
+                add_row(hess, grad, (&g, live), 0.5 * per_tick * ddf.max(0.0), per_tick * df);
                 Some(d)
             };
             p.map.walls_near(q, 2.0 * p.radius + 30.0 / c.kappa.max(1e-3), &mut near);
@@ -471,7 +493,7 @@ impl Mpc {
                     // c(q + Jδ) ≈ c − c∇φᵀJδ + ½ c (∇φᵀJδ)²: the convex (Gauss-Newton) part of the Hessian.
                     let g = ro.along(j, gphi);
                     let w = self.social_stride();
-                    add_row(&mut hess, &mut grad, &g, 0.5 * w * pc, -w * pc);
+                    add_row(&mut hess, &mut grad, (&g, live), 0.5 * w * pc, -w * pc);
                 }
             }
         }
@@ -719,4 +741,33 @@ fn csc_from_columns(m: usize, n: usize, cols: &[Vec<(usize, f64)>]) -> CscMatrix
         colptr.push(rowval.len());
     }
     CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    proptest! {
+        /// `qp_step` updates only the first `live` entries of each row: that gives the same bits
+        /// as the whole row only while the rest are exact (positive) zeros.
+        #[test]
+        fn a_ticks_jacobian_row_is_exactly_zero_beyond_its_live_actions(
+            theta in -180.0f64..180.0,
+            plan in prop::collection::vec((-2.0f64..2.0, -2.0f64..2.0), 10),
+        ) {
+            let mpc = Mpc::new(MpcConfig::social());
+            let ro = mpc.rollout(State { x: 300.0, y: 300.0, theta }, &plan, true);
+            for j in 0..ro.pos.len() {
+                let live = ro.live(j);
+                prop_assert!(live >= 2 && live <= 2 * plan.len());
+                for r in [2 * j, 2 * j + 1] {
+                    for c in live..ro.jac.ncols() {
+                        prop_assert_eq!(ro.jac[(r, c)].to_bits(), 0, "tick {}, row {}, column {}", j, r, c);
+                    }
+                }
+            }
+        }
+    }
 }
