@@ -183,6 +183,41 @@ impl Obstacles {
         best
     }
 
+    /// `p` moved out of every real wall a disc of radius `r` there would overlap (along the
+    /// normal from the wall's nearest point, or through the nearest face that opens into the
+    /// world when the centre is inside it) and into the bounds; two passes, so a corner's second
+    /// wall is met too.
+    pub fn push_out(&self, mut p: P2, r: f64) -> P2 {
+        let fits = self.width > 2.0 * r && self.height > 2.0 * r;
+        let inside = |q: P2| !fits || (q.x >= r && q.x <= self.width - r && q.y >= r && q.y <= self.height - r);
+        for _ in 0..2 {
+            for w in &self.walls {
+                let q = w.closest(p);
+                let d = q.distance(p);
+                if d >= r {
+                    continue;
+                }
+                p = if d > 1e-9 {
+                    q + (p - q) * (r / d)
+                } else {
+                    let faces = [
+                        (p.x - w.min.x, P2::new(w.min.x - r, p.y)),
+                        (w.max.x - p.x, P2::new(w.max.x + r, p.y)),
+                        (p.y - w.min.y, P2::new(p.x, w.min.y - r)),
+                        (w.max.y - p.y, P2::new(p.x, w.max.y + r)),
+                    ];
+                    // A face against the world's bound leads nowhere.
+                    let open = faces.iter().filter(|f| inside(f.1)).min_by(|a, b| a.0.total_cmp(&b.0));
+                    open.or_else(|| faces.iter().min_by(|a, b| a.0.total_cmp(&b.0))).map_or(p, |f| f.1)
+                };
+            }
+            if fits {
+                p = P2::new(p.x.clamp(r, self.width - r), p.y.clamp(r, self.height - r));
+            }
+        }
+        p
+    }
+
     /// Every real wall and bound within `reach` of `p`, as (distance, nearest point).
     pub fn walls_near(&self, p: P2, reach: f64, out: &mut Vec<(f64, P2)>) {
         out.clear();

@@ -1,7 +1,7 @@
 //! Predicting the other agents: a [`Predictor`] turns the observed history into future actions
 //! and the positions they imply; [`ConstantVelocity`] is the paper's baseline.
 
-use crate::geometry::P2;
+use crate::geometry::{Obstacles, P2};
 use crate::mpc::{State, unicycle_tick};
 
 /// One observation of another agent, as the observation shows it (nothing more is known).
@@ -101,6 +101,22 @@ pub struct Prediction {
     pub actions: Vec<(f64, f64)>,
     /// Positions after each predicted action: `positions[k]` is the centre at t+k+1.
     pub positions: Vec<P2>,
+}
+
+impl Prediction {
+    /// The forecast as the world would let it happen: each tick's move is applied from where
+    /// the last one ended, and the disc is pushed out of any wall it would enter. Someone
+    /// forecast into a wall then slides along it, as the simulator moves them (and as people
+    /// heading for a door beside it turn into it), instead of passing through it.
+    pub fn slide_along_walls(&mut self, map: &Obstacles) {
+        let mut last: Option<(P2, P2)> = None;
+        for p in &mut self.positions {
+            let raw = *p;
+            let next = last.map_or(raw, |(raw_before, at)| at + (raw - raw_before));
+            *p = map.push_out(next, self.radius);
+            last = Some((raw, *p));
+        }
+    }
 }
 
 /// Predicts the others' actions over a horizon from what has been observed of them.

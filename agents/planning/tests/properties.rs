@@ -403,3 +403,43 @@ fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
     }
     assert!(solved >= 3, "only {solved} of the scenes were solved by SCP, not filtered");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Wherever a forecast puts someone, pushed out they overlap no wall and stay in the world.
+    #[test]
+    fn a_disc_pushed_out_of_the_walls_overlaps_none(p in free_point(), r in 1f64..20.0) {
+        let map = rooms(10.0);
+        let q = map.push_out(p, r);
+        prop_assert!(map.nearest_wall(q).0 >= r - 1e-6, "{p:?} pushed to {q:?}, {} px from a wall", map.nearest_wall(q).0);
+        // A disc already clear is left where it is.
+        if map.nearest_wall(p).0 >= r {
+            prop_assert_eq!(q, p);
+        }
+    }
+}
+
+/// A walker heading for the wall beside the west passage at 45° is forecast, straight, through
+/// the wall; slid along it, the forecast keeps clear of it, keeps the move along the wall, and
+/// turns into the passage where the wall ends, as the simulator would move them.
+#[test]
+fn a_forecast_into_the_wall_beside_a_door_slides_along_it_into_the_door() {
+    let map = rooms(10.0);
+    let positions: Vec<P2> = (1..=90).map(|k| P2::new(200.0 + f64::from(k), 250.0 + f64::from(k))).collect();
+    let mut p = Prediction { id: 1, radius: 10.0, actions: vec![(1.4, 0.0); 90], positions: positions.clone() };
+    assert!(positions.iter().any(|&q| map.nearest_wall(q).0 < 10.0), "the straight forecast runs into the wall");
+    // Round the wall's end the push is radial, so the slid forecast lags the straight one a little.
+    p.slide_along_walls(&map);
+    for (k, q) in p.positions.iter().enumerate() {
+        assert!(map.nearest_wall(*q).0 >= 10.0 - 1e-6, "tick {k}: {q:?} overlaps a wall");
+        if positions[k].x < 240.0 {
+            assert!((q.x - positions[k].x).abs() < 1e-9, "tick {k}: along the wall's face the move along it is kept");
+        }
+    }
+    // Along the wall's top face at y = 290 - r, then down into the passage (x 240..290).
+    assert!((p.positions[35].y - 280.0).abs() < 1e-9, "{:?}", p.positions[35]);
+    let in_door = |q: &&P2| (240.0..290.0).contains(&q.x) && (290.0..310.0).contains(&q.y);
+    assert!(p.positions.iter().any(|q| in_door(&q)), "through the door");
+    assert!(p.positions[89].y > 310.0, "and out of it: {:?}", p.positions[89]);
+}

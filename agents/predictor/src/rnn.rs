@@ -16,6 +16,12 @@
 //! per tick, 0.7-0.9 ms natively) instead of arriving all at once; new agents are predicted at
 //! once. In between, the cached actions are shifted by the ticks elapsed (holding the last one)
 //! and rolled out again from the newest observed pose, so positions never lag the observation.
+//! A forecast that old is worse than constant velocity, though, and worst where the observer
+//! needs it most: beside it, as someone turns towards it or into the door it waits at (the
+//! planner's forecasts were 13.7 px off within 45 px of the west passage's mouth, against 11.7
+//! fresh and 12.5 for constant velocity). So with [`RnnPredictor::near_refresh`] the agents
+//! within a reach of the observer are forecast afresh more often (rrt-mpc: within 80 px, every
+//! tick).
 //!
 //! A ghost replays a run that never saw this one's live agents, so with [`RnnPredictor::blind_ghosts`]
 //! a ghost's window holds only other ghosts as neighbours: the network, which learnt that people
@@ -154,6 +160,9 @@ pub struct RnnPredictor {
     cache: Vec<Cached>,
     blind_ghosts: bool,
     causal_ghosts: bool,
+    /// `(reach, refresh)`: agents within `reach` px of the observer are refreshed every
+    /// `refresh` ticks instead.
+    near: Option<(f64, u64)>,
     /// Forward passes run so far (one per model per tick that needed one), for tests and benchmarks.
     pub forward_passes: u64,
 }
@@ -174,6 +183,7 @@ impl RnnPredictor {
             cache: Vec::new(),
             blind_ghosts: false,
             causal_ghosts: false,
+            near: None,
             forward_passes: 0,
         }
     }
@@ -192,15 +202,27 @@ impl RnnPredictor {
         self
     }
 
+    /// Agents whose centre is within `reach` px of the observer's get a fresh forward pass every
+    /// `refresh` ticks (1: every tick), the others every [`RnnPredictor::with_refresh`] ticks.
+    /// A cached forecast goes stale where it matters most: beside the observer, as someone
+    /// turns towards it or into the door it waits at. `reach` 0 (the default) is off.
+    pub fn near_refresh(mut self, reach: f64, refresh: usize) -> Self {
+        self.near = (reach > 0.0).then_some((reach, refresh.max(1) as u64));
+        self
+    }
+
     /// The models in use.
     pub fn models(&self) -> &ModelSet {
         &self.models
     }
 
-    fn due(&self, id: u32, slot: usize, tick: u64) -> bool {
+    fn due(&self, id: u32, slot: usize, tick: u64, near: bool) -> bool {
         match self.cache.iter().find(|c| c.id == id) {
             Some(c) if c.slot == slot && c.tick <= tick => {
                 let age = tick - c.tick;
+                if near && let Some((_, every)) = self.near {
+                    return age >= every.min(self.refresh) || (tick + u64::from(id)).is_multiple_of(self.refresh);
+                }
                 age >= self.refresh || (tick + u64::from(id)).is_multiple_of(self.refresh)
             }
             _ => true,
@@ -242,10 +264,15 @@ impl Predictor for RnnPredictor {
         // Which agents the network serves, and which of them need a fresh forward pass.
         let mut batches: [Vec<usize>; ANY_SLOT + 1] = Default::default();
         let mut served = Vec::new();
+        let me = history.me().last().map(|s| (s.state.x, s.state.y));
         for (i, (id, t)) in current.iter().enumerate() {
             let Some(slot) = self.models.slot_for(t.last().and_then(|s| s.goal)) else { continue };
             served.push(*id);
-            if self.due(*id, slot, tick) {
+            let near = match (self.near, me, t.last()) {
+                (Some((reach, _)), Some((x, y)), Some(s)) => (s.state.x - x).hypot(s.state.y - y) <= reach,
+                _ => false,
+            };
+            if self.due(*id, slot, tick, near) {
                 batches[slot].push(i);
             }
         }

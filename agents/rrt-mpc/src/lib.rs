@@ -48,7 +48,11 @@
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
 //! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
 //! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
-//! `rnn_refresh` (ticks between two network passes for one agent, 12).
+//! `rnn_refresh` (ticks between two network passes for one agent, 12), `rnn_near` (px; with
+//! `rnn`, whoever is this near the robot is forecast afresh every `rnn_near_refresh` ticks
+//! instead; social 80, faithful 0, which turns it off) and `rnn_near_refresh` (1);
+//! `forecast_walls` (`false`; `true`: every forecast but the oracle's slides along the walls it
+//! runs into, as the simulator moves people, instead of passing through them).
 //!
 //! Every number is checked at `init`: a negative weight, a horizon of 0 or one longer than the
 //! predictor's forecast refuses to play, naming the parameter.
@@ -116,6 +120,8 @@ pub struct RrtMpc {
     restart_path: bool,
     /// The first global path is grown in one tick instead of in batches of `rrt_per_tick`.
     quick_start: bool,
+    /// Forecasts are slid along the walls they run into (the oracle's are the truth already).
+    forecast_walls: bool,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -460,10 +466,23 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
     let ticks = models.history_ticks() + 1;
     let forecast = models.horizon_ticks();
     // Each agent passes through the network every `rnn_refresh` ticks, staggered by id; in between
-    // its cached forecast is shifted and rolled out from its newest pose. 12 ticks is one MPC step.
+    // its cached forecast is shifted and rolled out from its newest pose (12 ticks: two MPC steps
+    // of the social preset, one of the faithful). Chosen on validation rooms (docs/RESULTS.md,
+    // "Fourteenth round"): with the social preset, whoever is within `rnn_near` px (80: a second
+    // of walking and two bodies) is forecast afresh every `rnn_near_refresh` ticks (1), because a
+    // forecast eleven ticks old is worse than constant velocity right where it matters, beside
+    // the robot. The faithful preset keeps the paper's forecasts: 0 turns it off.
     let refresh = count(config, "rnn_refresh", 12, 1)?;
+    let faithful = config.param("preset").is_some_and(|p| p.trim() == "faithful");
+    let near = number(config, "rnn_near", if faithful { 0.0 } else { 80.0 }, 0.0, true)?;
+    let near_refresh = count(config, "rnn_near_refresh", 1, 1)?;
     Ok((
-        Box::new(RnnPredictor::with_refresh(models, refresh).blind_ghosts(blind).causal_ghosts(causal)),
+        Box::new(
+            RnnPredictor::with_refresh(models, refresh)
+                .near_refresh(near, near_refresh)
+                .blind_ghosts(blind)
+                .causal_ghosts(causal),
+        ),
         ticks,
         forecast,
     ))
@@ -535,7 +554,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 43] = [
+pub const PARAMETERS: [&str; 46] = [
     "blind_ghosts",
     "causal_ghosts",
     "clearance",
@@ -543,6 +562,7 @@ pub const PARAMETERS: [&str; 43] = [
     "closing_gap",
     "closing_standing_gap",
     "filter_margins",
+    "forecast_walls",
     "growth",
     "hold_standing",
     "horizon",
@@ -562,6 +582,8 @@ pub const PARAMETERS: [&str; 43] = [
     "quick_start",
     "reference_gap",
     "restart_path",
+    "rnn_near",
+    "rnn_near_refresh",
     "rnn_refresh",
     "row_budget",
     "rrt_per_tick",
@@ -644,6 +666,7 @@ impl Agent for RrtMpc {
             hold_standing,
             restart_path: param(&config, "restart_path", true)?,
             quick_start: param(&config, "quick_start", false)?,
+            forecast_walls: param(&config, "forecast_walls", false)?,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -682,6 +705,11 @@ impl Agent for RrtMpc {
         // The faithful preset keeps the paper's forecasts as they come.
         if self.hold_standing > 0 && self.mpc.cfg.separation.is_some() && self.predictor.name() == "rnn" {
             self.hold_the_standing(&mut predictions, steps * step);
+        }
+        if self.forecast_walls && self.predictor.name() != "oracle" {
+            for p in &mut predictions {
+                p.slide_along_walls(&self.map);
+            }
         }
         predictions.sort_by(|a, b| {
             let da = a.positions.first().map_or(f64::INFINITY, |p| p.distance(me));

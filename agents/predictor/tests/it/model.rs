@@ -158,6 +158,36 @@ fn between_refreshes_the_cached_actions_are_shifted_and_rolled_out_from_the_new_
 }
 
 #[test]
+fn agents_near_the_observer_are_refreshed_sooner_and_the_rest_stay_cached() {
+    // The observer stands at x = 150: agent 1 (x = 140 at tick 40) is near, agent 3 (x = 90) not.
+    let mut h = History::new(60);
+    for t in 0..40u64 {
+        let x = t as f64;
+        h.observe_self(seen(t, 150.0, Some(GoalKind::Isolate)));
+        h.observe(
+            t,
+            [(1, seen(t, 100.0 + x, Some(GoalKind::GreenGem))), (3, seen(t, 50.0 + x, Some(GoalKind::RedGem)))],
+        );
+    }
+    let m = PredictorModel::new(FeatureConfig::conditioned(), GoalScope::Conditioned, 2);
+    let set = ModelSet::from_blobs(&[m.to_bytes()]).unwrap();
+    let mut near = RnnPredictor::with_refresh(set.clone(), 12).near_refresh(30.0, 1);
+    // Reach 0 is off.
+    let mut off = RnnPredictor::with_refresh(set.clone(), 12).near_refresh(0.0, 1);
+    let mut far = RnnPredictor::with_refresh(set, 12);
+    let (first, _, _) = (near.predict(&h, 60), off.predict(&h, 60), far.predict(&h, 60));
+    h.observe_self(seen(40, 150.0, Some(GoalKind::Isolate)));
+    // Neither agent is due by the stagger at tick 40: (40 + 1) % 12 and (40 + 3) % 12 are not 0.
+    h.observe(40, [(1, seen(40, 140.0, Some(GoalKind::GreenGem))), (3, seen(40, 90.0, Some(GoalKind::RedGem)))]);
+    let (second, cached) = (near.predict(&h, 60), far.predict(&h, 60));
+    assert_eq!(off.predict(&h, 60), cached);
+    assert_eq!((near.forward_passes, off.forward_passes, far.forward_passes), (2, 1, 1));
+    assert_eq!(cached[0].actions[..59], first[0].actions[1..], "without `near_refresh` agent 1 stays cached");
+    assert_ne!(second[0].actions[..59], first[0].actions[1..], "agent 1, 10 px away, is forecast afresh");
+    assert_eq!(second[1], cached[1], "agent 3, 60 px away, stays cached");
+}
+
+#[test]
 fn an_empty_set_is_constant_velocity() {
     let h = history();
     assert_eq!(RnnPredictor::new(ModelSet::new()).predict(&h, 30), ConstantVelocity.predict(&h, 30));
