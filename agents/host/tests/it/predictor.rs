@@ -133,7 +133,8 @@ fn check_agreement(scenario_text: &str, bytes: Vec<u8>) {
     let seen = seen.lock().expect("not poisoned");
 
     let models = ModelSet::from_blobs(&[bytes]).expect("model reads");
-    let mut native = RnnPredictor::with_refresh(models.clone(), 12);
+    // rrt-mpc's defaults with the social preset: every 12 ticks, and every tick within 80 px.
+    let mut native = RnnPredictor::with_refresh(models.clone(), 12).near_refresh(80.0, 1);
     let mut history = History::new(models.history_ticks() + 1);
     let radius = episode.setups[0].config.radius;
     let (mut compared, mut points) = (0, 0);
