@@ -415,3 +415,22 @@ fn a_second_run_into_the_same_out_while_one_is_writing_is_refused() {
     held.unlock().unwrap();
     check_run(&f, opts(&out, 1));
 }
+
+/// Every tournament file the repository ships parses, with its scenarios and assets: a file
+/// copied by hand (the fourteenth round's first `social_val_fourteenth.toml` lost its header
+/// to a comment's `seed =`) is caught here, not by the researcher who runs it.
+#[test]
+fn every_shipped_tournament_file_loads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tournaments");
+    let mut files: Vec<PathBuf> = fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() > 20, "{} tournament files in {}", files.len(), dir.display());
+    for path in &files {
+        let prepared = config::load(path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+        assert!(!prepared.plan.entrants.is_empty() && !prepared.plan.scenarios.is_empty(), "{}", path.display());
+    }
+}
