@@ -219,11 +219,11 @@ impl RnnPredictor {
     fn due(&self, id: u32, slot: usize, tick: u64, near: bool) -> bool {
         match self.cache.iter().find(|c| c.id == id) {
             Some(c) if c.slot == slot && c.tick <= tick => {
-                let age = tick - c.tick;
-                if near && let Some((_, every)) = self.near {
-                    return age >= every.min(self.refresh) || (tick + u64::from(id)).is_multiple_of(self.refresh);
-                }
-                age >= self.refresh || (tick + u64::from(id)).is_multiple_of(self.refresh)
+                let every = match self.near {
+                    Some((_, every)) if near => every.min(self.refresh),
+                    _ => self.refresh,
+                };
+                tick - c.tick >= every || (tick + u64::from(id)).is_multiple_of(self.refresh)
             }
             _ => true,
         }
