@@ -362,7 +362,7 @@ fn the_shipped_ethucy_tournament_resolves_every_entrant_and_room() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tournaments/ethucy.toml");
     let prep = config::load(&file).unwrap();
     let labels: Vec<&str> = prep.plan.entrants.iter().map(|e| e.label.as_str()).collect();
-    assert_eq!(labels, ["cv", "rnn (ETH/UCY)"]);
+    assert_eq!(labels, ["cv", "rnn (ETH/UCY)", "rnn (ETH/UCY), rnn_near 0"]);
     let rooms: Vec<&str> = prep.plan.scenarios.iter().filter_map(|s| s.room.as_deref()).collect();
     // The import script creates exactly the rooms the tournament replays.
     let script = std::fs::read_to_string(file.with_file_name("ethucy_rooms.sh")).unwrap();
@@ -374,7 +374,7 @@ fn the_shipped_ethucy_tournament_resolves_every_entrant_and_room() {
     let dir = tempfile::tempdir().unwrap();
     let store = Store::new(dir.path().join("data"));
     let r = run(&prep, &store, &wasm, &RunOptions { limit: Some(0), ..opts(&dir.path().join("out"), 1) }).unwrap();
-    assert_eq!((r.ran, r.summary.episodes.expected), (0, 2 * 10 * 40));
+    assert_eq!((r.ran, r.summary.episodes.expected), (0, 3 * 10 * 40));
 }
 
 #[test]
