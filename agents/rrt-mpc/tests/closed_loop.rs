@@ -329,6 +329,32 @@ fn rnn_without_weights_or_with_bad_weights_refuses_to_play() {
     assert!(err.starts_with("asset `model`: "), "{err}");
 }
 
+/// The separation's `(margin, growth)` that an agent with `params` (and the shipped GRU when
+/// `with_model`) plans with.
+fn hard_gap(params: &[(&str, &str)], with_model: bool) -> (f64, f64) {
+    let mut c = config(0, green(), params);
+    if with_model {
+        let model = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/weights/predictor/conditioned.safetensors"
+        ))
+        .expect("the shipped conditioned model");
+        c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+    }
+    let agent = RrtMpc::init(c).expect("init");
+    let s = agent.mpc_config().separation.as_ref().expect("the social preset separates");
+    (s.margin, s.growth)
+}
+
+#[test]
+fn a_learned_forecast_keeps_the_wider_hard_gap_unless_the_scenario_sets_it() {
+    assert_eq!(hard_gap(&[], false), (3.0, 1.0), "constant velocity");
+    assert_eq!(hard_gap(&[("predictor", "rnn")], true), (6.0, 4.0), "the GRU");
+    assert_eq!(hard_gap(&[("predictor", "rnn"), ("margin", "3"), ("growth", "1")], true), (3.0, 1.0));
+    assert_eq!(hard_gap(&[("margin", "6"), ("growth", "4")], false), (6.0, 4.0));
+    assert!(RrtMpc::init(config(0, green(), &[("preset", "faithful")])).unwrap().mpc_config().separation.is_none());
+}
+
 #[test]
 fn debug_shows_the_plan_and_one_prediction_per_neighbour() {
     let mut agent = RrtMpc::init(config(1, green(), &[])).expect("init");

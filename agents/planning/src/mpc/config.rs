@@ -152,13 +152,18 @@ impl MpcConfig {
             horizon: 10,
             step: 6,
             // Tuned on the validation rooms (docs/RESULTS.md): 3.3 times the paper's pull along
-            // the path, 6 px of gap from a walker growing to 10 px, 2 px from someone standing,
-            // a light proxemic cost.
+            // the path, a light proxemic cost, and a hard gap of 3 px beyond contact from a
+            // walker growing to 4 px by the horizon's end, 2 px from someone standing. The first
+            // rounds chose 6 px growing to 10 px; once the closing guard and the safety filter
+            // kept the robot from closing in on anyone, that cost 0.3-0.4 s a crossing with
+            // constant velocity on every validation setting and prevented no contact
+            // (docs/RESULTS.md, "Fifteenth round"). A learned forecast keeps the wider gap
+            // (`social_learned`).
             w_track: 0.01,
             w_smooth: 0.02,
             separation: Some(Separation {
-                margin: 6.0,
-                growth: 4.0,
+                margin: 3.0,
+                growth: 1.0,
                 standing_margin: 2.0,
                 walking_speed: 1.0,
                 slack_weight: 200.0,
@@ -197,6 +202,21 @@ impl MpcConfig {
             filter_margins: true,
             ..Self::faithful()
         }
+    }
+
+    /// The personal-space preset for a learned forecast (the GRU): the wider hard gap of the
+    /// first rounds, 6 px beyond contact from a walker growing to 10 px by the horizon's end.
+    /// The gap covers the forecast's error beside the robot. With the constant-velocity gap the
+    /// GRU's robot was touched in twice as many validation crossings, mostly by people walking
+    /// into it as it stood (docs/RESULTS.md, "Fifteenth round"), so the network's error there
+    /// points at the robot more often than constant velocity's.
+    pub fn social_learned() -> Self {
+        let mut c = Self::social();
+        if let Some(s) = c.separation.as_mut() {
+            s.margin = 6.0;
+            s.growth = 4.0;
+        }
+        c
     }
 
     /// Ticks the plan covers: `horizon · step`.
