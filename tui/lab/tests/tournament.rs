@@ -362,7 +362,7 @@ fn the_shipped_ethucy_tournament_resolves_every_entrant_and_room() {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tournaments/ethucy.toml");
     let prep = config::load(&file).unwrap();
     let labels: Vec<&str> = prep.plan.entrants.iter().map(|e| e.label.as_str()).collect();
-    assert_eq!(labels, ["cv", "rnn (ETH/UCY)", "rnn (ETH/UCY), rnn_near 0"]);
+    assert_eq!(labels, ["cv", "rnn (ETH/UCY)", "cv, margin 6 growth 4"]);
     let rooms: Vec<&str> = prep.plan.scenarios.iter().filter_map(|s| s.room.as_deref()).collect();
     // The import script creates exactly the rooms the tournament replays.
     let script = std::fs::read_to_string(file.with_file_name("ethucy_rooms.sh")).unwrap();
