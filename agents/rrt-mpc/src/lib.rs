@@ -13,7 +13,7 @@
 //! (px), `sqp` (QP solves per tick), `clearance` (px beyond the radius that the global path keeps
 //! from walls, 5), `max_agents` (11); the social preset's `margin` and `growth` (px of separation
 //! beyond contact now and added by the horizon's end from someone walking: 3 and 1, or 6 and 4
-//! with `rnn`, whose learned forecast errs towards the robot), `standing_margin`
+//! with `rnn`, whose robot was walked into twice as often with the smaller gap), `standing_margin`
 //! (px kept from someone standing, 2), `walking_speed` (px/tick at which the full margin applies,
 //! 1), `slack_weight`, `proxemic_weight`, `proxemic_front`, `proxemic_side`, `proxemic_back` (px),
 //! `safety_filter` (`true`/`false`), `reference_gap` (px beyond contact that reference points are
@@ -162,7 +162,8 @@ const LONGEST_HORIZON: usize = 300;
 /// The MPC settings: the preset's, with every parameter the scenario gives checked and applied.
 fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcConfig, String> {
     let d = match config.param("preset").unwrap_or("social") {
-        // A learned forecast errs towards the robot and keeps the wider gap (MpcConfig::social_learned).
+        // The GRU keeps the wider gap: with the smaller one its robot was walked into twice as
+        // often on validation rooms (MpcConfig::social_learned).
         "social" if predictor == "rnn" => MpcConfig::social_learned(),
         "social" => MpcConfig::social(),
         "faithful" => MpcConfig::faithful(),
