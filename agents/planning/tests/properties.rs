@@ -443,3 +443,45 @@ fn a_forecast_into_the_wall_beside_a_door_slides_along_it_into_the_door() {
     assert!(p.positions.iter().any(|q| in_door(&q)), "through the door");
     assert!(p.positions[89].y > 310.0, "and out of it: {:?}", p.positions[89]);
 }
+
+/// A walker passing close by a robot that wants to stay put, over 90 ticks: the tick the robot
+/// first moves, and the closest the walker comes.
+fn close_pass(slow_margin: f64, slow_growth: f64) -> (usize, f64) {
+    let map = Obstacles::new(2000.0, 2000.0, Vec::new(), 15.0);
+    // Without the proxemic cost, which also moves the robot off, only the hard gap acts.
+    let mut cfg = MpcConfig { proxemics: None, ..MpcConfig::social() };
+    if let Some(s) = cfg.separation.as_mut() {
+        (s.slow_margin, s.slow_growth) = (slow_margin, slow_growth);
+    }
+    let mut mpc = Mpc::new(cfg);
+    let home = P2::new(1000.0, 1000.0);
+    let path = vec![home, home];
+    let (mut s, mut last, mut cursor) = (State { x: home.x, y: home.y, theta: 0.0 }, (0.0, 0.0), 0);
+    // Walking east at 1.5 px/tick on a line 24.5 px north of the robot: alongside it in 60 ticks,
+    // 4.5 px beyond contact, more than the 3 px growing to 4 px the preset keeps while moving.
+    let mut others = vec![(State { x: home.x - 90.0, y: home.y + 24.5, theta: 0.0 }, 1.5)];
+    let (mut first_move, mut closest) = (usize::MAX, f64::INFINITY);
+    for tick in 0..90 {
+        let out = social_tick(&mut mpc, &map, &path, &mut cursor, s, last, &others);
+        if out.action.0.abs() > 0.05 {
+            first_move = first_move.min(tick);
+        }
+        last = out.action;
+        s = unicycle_tick(s, out.action.0, out.action.1);
+        for o in &mut others {
+            o.0 = unicycle_tick(o.0, o.1, 0.0);
+            closest = closest.min(P2::new(s.x, s.y).distance(P2::new(o.0.x, o.0.y)));
+        }
+    }
+    (first_move, closest)
+}
+
+#[test]
+fn a_standing_robot_steps_off_a_walkers_line_sooner_with_the_slow_gap() {
+    let plain = close_pass(0.0, 0.0);
+    // 3 px more at the first tick and 3 px more growth: 10 px by the horizon's end, more than
+    // the 4.5 px the walker will pass at, so the standing robot moves at once.
+    let slow = close_pass(3.0, 3.0);
+    assert!(plain.1 >= 20.0 && slow.1 >= 20.0, "a contact: {plain:?} without, {slow:?} with the slow gap");
+    assert!(slow.0 + 20 <= plain.0, "the robot first moved at tick {} with the slow gap, {} without", slow.0, plain.0);
+}

@@ -15,7 +15,9 @@
 //! beyond contact now and added by the horizon's end from someone walking: 3 and 1, or 6 and 4
 //! with `rnn`, whose robot was walked into twice as often with the smaller gap), `standing_margin`
 //! (px kept from someone standing, 2), `walking_speed` (px/tick at which the full margin applies,
-//! 1), `slack_weight`, `proxemic_weight`, `proxemic_front`, `proxemic_side`, `proxemic_back` (px),
+//! 1), `slow_margin` and `slow_growth` (px added to `margin` and `growth` while the robot itself
+//! moves slower than 0.5 px/tick, so that it steps off a walker's line sooner when it cannot dodge
+//! at speed; 0 and 0, docs/RESULTS.md "Sixteenth round"), `slack_weight`, `proxemic_weight`, `proxemic_front`, `proxemic_side`, `proxemic_back` (px),
 //! `safety_filter` (`true`/`false`), `reference_gap` (px beyond contact that reference points are
 //! moved off a predicted neighbour, 12; 0 leaves them on the path) and `standing_speed` (px/tick
 //! below which a neighbour counts as standing and the global path is replanned round them when
@@ -184,6 +186,8 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
             standing_margin: number(config, "standing_margin", s.standing_margin, 0.0, true)?,
             walking_speed: number(config, "walking_speed", s.walking_speed, 0.0, true)?,
             slack_weight: number(config, "slack_weight", s.slack_weight, 0.0, false)?,
+            slow_margin: number(config, "slow_margin", s.slow_margin, 0.0, true)?,
+            slow_growth: number(config, "slow_growth", s.slow_growth, 0.0, true)?,
             ..s
         }),
         None => None,
@@ -563,7 +567,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 46] = [
+pub const PARAMETERS: [&str; 48] = [
     "blind_ghosts",
     "causal_ghosts",
     "clearance",
@@ -598,6 +602,8 @@ pub const PARAMETERS: [&str; 46] = [
     "rrt_per_tick",
     "safety_filter",
     "slack_weight",
+    "slow_growth",
+    "slow_margin",
     "sqp",
     "standing_margin",
     "standing_speed",

@@ -92,6 +92,14 @@ pub struct Separation {
     /// A neighbour enters a tick's constraints when its predicted centre is within the required
     /// gap plus this many pixels of the plan there.
     pub range: f64,
+    /// Gap added to `margin` while the robot itself moves slower than
+    /// [`SLOW_ROBOT`](crate::mpc::SLOW_ROBOT) px/tick (its last action): a robot that stands has
+    /// to turn before it can dodge, so it may want to step off a walker's line sooner. 0 in both
+    /// presets; on validation rooms 3 px here and in `slow_growth` changed nothing beyond noise
+    /// (docs/RESULTS.md, "Sixteenth round").
+    pub slow_margin: f64,
+    /// Gap added to `growth` while the robot moves that slowly.
+    pub slow_growth: f64,
 }
 
 /// An asymmetric Gaussian around each predicted neighbour (Kirby's proxemic model), wider ahead
@@ -169,6 +177,8 @@ impl MpcConfig {
                 slack_weight: 200.0,
                 stride: 3,
                 range: 30.0,
+                slow_margin: 0.0,
+                slow_growth: 0.0,
             }),
             proxemics: Some(Proxemics { weight: 0.5, front: 40.0, side: 24.0, back: 18.0 }),
             safety_filter: true,

@@ -124,7 +124,12 @@ pub struct Mpc {
     warm: Option<Vec<(f64, f64)>>,
     /// The trust region the last tick's SCP ended with, when [`MpcConfig::warm_trust`] is on.
     warm_trust: Option<f64>,
+    /// Whether the robot's last action moved it slower than `SLOW_ROBOT` (this tick's solve).
+    slow: bool,
 }
+
+/// Speed (px/tick) under which the robot counts as standing for [`Separation::slow_margin`].
+pub const SLOW_ROBOT: f64 = 0.5;
 
 /// Everything about a plan's rollout the cost and its linearisation need.
 struct Rollout {
@@ -180,7 +185,7 @@ fn sigmoid(q: f64, kappa: f64, d: f64, d0: f64) -> (f64, f64, f64) {
 impl Mpc {
     /// A controller with no warm start.
     pub fn new(cfg: MpcConfig) -> Self {
-        Self { cfg, warm: None, warm_trust: None }
+        Self { cfg, warm: None, warm_trust: None, slow: false }
     }
 
     /// Forgets the warm start (after a replan or a jump).
@@ -262,8 +267,10 @@ impl Mpc {
         self.cfg.separation.as_ref().map_or(0.0, |s| {
             let f = if s.walking_speed > 0.0 { (speed / s.walking_speed).clamp(0.0, 1.0) } else { 1.0 };
             let t = j as f64 / self.ticks().saturating_sub(1).max(1) as f64;
-            let margin = s.standing_margin + (s.margin - s.standing_margin) * f;
-            margin + s.growth * f * t
+            let (m, g) =
+                if self.slow { (s.margin + s.slow_margin, s.growth + s.slow_growth) } else { (s.margin, s.growth) };
+            let margin = s.standing_margin + (m - s.standing_margin) * f;
+            margin + g * f * t
         })
     }
 
@@ -593,6 +600,7 @@ impl Mpc {
 
     /// Solves one tick and returns the action to apply, always inside the bounds.
     pub fn solve(&mut self, p: &MpcProblem<'_>) -> MpcOutput {
+        self.slow = p.last_action.0.abs() < SLOW_ROBOT;
         let t = self.cfg.horizon.max(1);
         let clamp = |(v, w): (f64, f64)| {
             let f = |x: f64| if x.is_finite() { x.clamp(-ACTION_LIMIT, ACTION_LIMIT) } else { 0.0 };
