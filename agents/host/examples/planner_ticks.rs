@@ -11,7 +11,8 @@
 //!
 //! Beside the wall-clock times it prints the wasm fuel per tick (one unit per instruction the
 //! sandbox meters): unlike the times it does not move with what else runs on the machine, so it
-//! compares variants on a loaded one.
+//! compares variants on a loaded one. `TICKS_CSV=FILE` also writes every timed wasm tick, to see
+//! which ticks make the tail.
 
 #![expect(clippy::unwrap_used, reason = "a measurement program fails loudly")]
 
@@ -231,6 +232,7 @@ fn main() {
     let mut times = Vec::new();
     let mut fuel = Vec::new();
     let mut actions = Fnv::default();
+    let mut per_tick = Vec::new();
     for tick in 0..WARMUP + ticks {
         let obs = scene.core(tick as u64);
         let t0 = Instant::now();
@@ -238,11 +240,18 @@ fn main() {
         if tick >= WARMUP {
             times.push(t0.elapsed().as_secs_f64() * 1e6);
             fuel.push(out.fuel.unwrap_or(0) as f64 / 1e3);
+            per_tick.push((tick, times[times.len() - 1], fuel[fuel.len() - 1]));
         }
         let Action::Unicycle { v_p, v_r } = out.action else { panic!("unicycle action expected") };
         actions.add(v_p);
         actions.add(v_r);
         scene.advance((v_p, v_r));
+    }
+    // `TICKS_CSV=FILE` writes every timed wasm tick (tick, microseconds, kilo-fuel), to see which
+    // ticks make the tail.
+    if let Ok(path) = std::env::var("TICKS_CSV") {
+        let rows: String = per_tick.iter().map(|(t, us, k)| format!("{t},{us:.0},{k:.0}\n")).collect();
+        std::fs::write(&path, format!("tick,us,kfuel\n{rows}")).unwrap();
     }
     let wasm_median = summary("wasm", times);
     fuel.sort_by(f64::total_cmp);
