@@ -304,6 +304,8 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
             "parameter `horizon`: 60 steps × 6 ticks = 360 ticks is longer than the `cv` forecast of 300 ticks",
         ),
         ("margin", "-2", "parameter `margin`: -2 must be a finite number at least 0"),
+        ("slow_margin", "-1", "parameter `slow_margin`: -1 must be a finite number at least 0"),
+        ("slow_growth", "inf", "parameter `slow_growth`: inf must be a finite number at least 0"),
         ("wall_stride", "0", "parameter `wall_stride`: 0 must be at least 1"),
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
         ("blind_ghosts", "maybe", "parameter `blind_ghosts`: cannot parse `maybe`"),
