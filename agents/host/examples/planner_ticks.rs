@@ -12,7 +12,9 @@
 //! Beside the wall-clock times it prints the wasm fuel per tick (one unit per instruction the
 //! sandbox meters): unlike the times it does not move with what else runs on the machine, so it
 //! compares variants on a loaded one. `TICKS_CSV=FILE` also writes every timed wasm tick, to see
-//! which ticks make the tail.
+//! which ticks make the tail. `REPEAT=N` runs each loop N times (the same work every time, which
+//! it checks) and also prints the fastest of each tick's N timings: the planner's own cost, with
+//! the host's interruptions taken out.
 
 #![expect(clippy::unwrap_used, reason = "a measurement program fails loudly")]
 
@@ -205,7 +207,7 @@ impl Fnv {
 fn summary(label: &str, mut times: Vec<f64>) -> f64 {
     times.sort_by(f64::total_cmp);
     let q = |f: f64| times[((times.len() - 1) as f64 * f).round() as usize];
-    println!("{label:>6}: {} ticks, median {:.0} us, p99 {:.0} us, max {:.0} us", times.len(), q(0.5), q(0.99), q(1.0));
+    println!("  {label}: {} ticks, median {:.0} us, p99 {:.0} us, max {:.0} us", times.len(), q(0.5), q(0.99), q(1.0));
     q(0.5)
 }
 
@@ -224,60 +226,99 @@ fn main() {
         std::env::args().skip(3).map(|path| (path.clone(), std::fs::read(&path).unwrap())).collect();
     println!("rrt-mpc ({predictor}), 11 others, {ticks} ticks after a {WARMUP}-tick warm-up");
 
+    // `REPEAT=N` runs each closed loop N times from a fresh agent. The loop is deterministic, so
+    // every run does the same work tick for tick (checked: the same fuel and the same actions);
+    // the fastest of a tick's N timings is its cost with what else the host ran taken out.
+    let repeat: usize = std::env::var("REPEAT").ok().map_or(1, |r| r.parse().expect("REPEAT is a count"));
+    assert!(repeat >= 1, "REPEAT is at least 1");
+
     let host = Host::new(HostConfig::default()).unwrap();
     let plugin = host.load("rrt-mpc", sds_bundled::bundled("rrt-mpc").unwrap()).unwrap();
-    let mut wasm = plugin.controller(Limits { act_fuel: 2_000_000_000, ..Limits::default() });
-    wasm.init(&core_config(&params, &assets)).unwrap();
-    let mut scene = Scene::new();
-    let mut times = Vec::new();
-    let mut fuel = Vec::new();
-    let mut actions = Fnv::default();
-    let mut per_tick = Vec::new();
-    for tick in 0..WARMUP + ticks {
-        let obs = scene.core(tick as u64);
-        let t0 = Instant::now();
-        let out = wasm.act(&obs).unwrap();
-        if tick >= WARMUP {
-            times.push(t0.elapsed().as_secs_f64() * 1e6);
-            fuel.push(out.fuel.unwrap_or(0) as f64 / 1e3);
-            per_tick.push((tick, times[times.len() - 1], fuel[fuel.len() - 1]));
+    let mut runs: Vec<(Vec<f64>, Vec<f64>, u64)> = Vec::new();
+    for _ in 0..repeat {
+        let mut wasm = plugin.controller(Limits { act_fuel: 2_000_000_000, ..Limits::default() });
+        wasm.init(&core_config(&params, &assets)).unwrap();
+        let mut scene = Scene::new();
+        let (mut times, mut fuel, mut actions) = (Vec::new(), Vec::new(), Fnv::default());
+        for tick in 0..WARMUP + ticks {
+            let obs = scene.core(tick as u64);
+            let t0 = Instant::now();
+            let out = wasm.act(&obs).unwrap();
+            if tick >= WARMUP {
+                times.push(t0.elapsed().as_secs_f64() * 1e6);
+                fuel.push(out.fuel.unwrap_or(0) as f64 / 1e3);
+            }
+            let Action::Unicycle { v_p, v_r } = out.action else { panic!("unicycle action expected") };
+            actions.add(v_p);
+            actions.add(v_r);
+            scene.advance((v_p, v_r));
         }
-        let Action::Unicycle { v_p, v_r } = out.action else { panic!("unicycle action expected") };
-        actions.add(v_p);
-        actions.add(v_r);
-        scene.advance((v_p, v_r));
+        if let Some(first) = runs.first() {
+            assert!(first.1 == fuel && first.2 == actions.0, "a repeated closed loop did different work");
+        }
+        runs.push((times, fuel, actions.0));
     }
+    let (times, fuel, actions) = runs[0].clone();
     // `TICKS_CSV=FILE` writes every timed wasm tick (tick, microseconds, kilo-fuel), to see which
-    // ticks make the tail.
+    // ticks make the tail; with `REPEAT`, the fastest timing of each tick.
+    let best = |runs: &[Vec<f64>]| -> Vec<f64> {
+        (0..runs[0].len()).map(|i| runs.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min)).collect()
+    };
+    let wasm_best = best(&runs.iter().map(|r| r.0.clone()).collect::<Vec<_>>());
     if let Ok(path) = std::env::var("TICKS_CSV") {
-        let rows: String = per_tick.iter().map(|(t, us, k)| format!("{t},{us:.0},{k:.0}\n")).collect();
+        let rows: String = wasm_best
+            .iter()
+            .zip(&fuel)
+            .enumerate()
+            .map(|(i, (us, k))| format!("{},{us:.0},{k:.0}\n", i + WARMUP))
+            .collect();
         std::fs::write(&path, format!("tick,us,kfuel\n{rows}")).unwrap();
     }
     let wasm_median = summary("wasm", times);
+    for (i, r) in runs.iter().enumerate().skip(1) {
+        summary(&format!("wasm, run {}", i + 1), r.0.clone());
+    }
+    if repeat > 1 {
+        summary(&format!("wasm, fastest of {repeat}"), wasm_best);
+    }
+    let mut fuel = fuel;
     fuel.sort_by(f64::total_cmp);
     let q = |f: f64| fuel[((fuel.len() - 1) as f64 * f).round() as usize];
     println!("  fuel: median {:.0} k, p99 {:.0} k, max {:.0} k per tick", q(0.5), q(0.99), q(1.0));
-    println!("  actions: {:016x}", actions.0);
+    println!("  actions: {actions:016x}");
 
-    let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params, &assets)).unwrap();
-    let mut scene = Scene::new();
-    let mut times = Vec::new();
-    let mut native_actions = Fnv::default();
-    for tick in 0..WARMUP + ticks {
-        let obs = scene.sdk(tick as u64);
-        let t0 = Instant::now();
-        let out = native.act(&obs);
-        if tick >= WARMUP {
-            times.push(t0.elapsed().as_secs_f64() * 1e6);
+    let mut native_runs: Vec<Vec<f64>> = Vec::new();
+    let mut native_fp = None;
+    for _ in 0..repeat {
+        let mut native = sds_rrt_mpc::RrtMpc::init(sdk_config(&params, &assets)).unwrap();
+        let mut scene = Scene::new();
+        let mut times = Vec::new();
+        let mut native_actions = Fnv::default();
+        for tick in 0..WARMUP + ticks {
+            let obs = scene.sdk(tick as u64);
+            let t0 = Instant::now();
+            let out = native.act(&obs);
+            if tick >= WARMUP {
+                times.push(t0.elapsed().as_secs_f64() * 1e6);
+            }
+            let sds_sdk::Motion::Unicycle(a) = out.motion else { panic!("unicycle action expected") };
+            native_actions.add(a.v_p);
+            native_actions.add(a.v_r);
+            scene.advance((a.v_p, a.v_r));
         }
-        let sds_sdk::Motion::Unicycle(a) = out.motion else { panic!("unicycle action expected") };
-        native_actions.add(a.v_p);
-        native_actions.add(a.v_r);
-        scene.advance((a.v_p, a.v_r));
+        assert!(native_fp.is_none_or(|f| f == native_actions.0), "a repeated native loop did different work");
+        native_fp = Some(native_actions.0);
+        native_runs.push(times);
     }
-    let native_median = summary("native", times);
+    let native_median = summary("native", native_runs[0].clone());
+    for (i, r) in native_runs.iter().enumerate().skip(1) {
+        summary(&format!("native, run {}", i + 1), r.clone());
+    }
+    if repeat > 1 {
+        summary(&format!("native, fastest of {repeat}"), best(&native_runs));
+    }
     // The two fingerprints differ from each other (the sandbox's libm is not the system's), but
     // a speed-up that claims to change no action must leave each as it was.
-    println!("  actions: {:016x}", native_actions.0);
+    println!("  actions: {:016x}", native_fp.unwrap_or_default());
     println!("wasm / native median: {:.2}", wasm_median / native_median);
 }
