@@ -404,6 +404,34 @@ fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
     assert!(solved >= 3, "only {solved} of the scenes were solved by SCP, not filtered");
 }
 
+/// A looser QP tolerance (`qp_tolerance`, an option) stops clarabel's interior-point iterations
+/// sooner; an SCP step needs no more, and the jam's scenes still end at nearly the same action.
+#[test]
+fn a_looser_qp_tolerance_solves_the_jams_qps_to_nearly_the_same_plan() {
+    let mut spots = JAM[..7].to_vec();
+    spots.extend([(200.0, 280.0, 0.0, 1.5), (330.0, 260.0, 180.0, 1.0)]);
+    let map = rooms(15.0);
+    let crowd = jam(&spots);
+    let (mut worst, mut moved): (f64, usize) = (0.0, 0);
+    for (i, (x, y)) in [(265.0, 300.0), (200.0, 250.0), (240.0, 230.0), (300.0, 240.0), (265.0, 200.0), (150.0, 260.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let s = State { x, y, theta: 30.0 * i as f64 };
+        let reference = jam_reference(s);
+        let problem = jam_problem(s, &reference, &map, &crowd);
+        let tight = Mpc::new(MpcConfig::social()).solve(&problem);
+        let loose = Mpc::new(MpcConfig { qp_tolerance: 1e-4, ..MpcConfig::social() }).solve(&problem);
+        assert_eq!(loose.status, tight.status, "at {s:?}");
+        let gap = (loose.action.0 - tight.action.0).abs().max((loose.action.1 - tight.action.1).abs());
+        worst = worst.max(gap);
+        moved += usize::from(loose.action != tight.action);
+    }
+    assert!(worst < 0.01, "the looser tolerance moved an action by {worst}");
+    // It stopped clarabel sooner, not nowhere: the actions differ in the last bits at least.
+    assert!(moved >= 3, "the tolerance changed only {moved} of the actions");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 

@@ -25,7 +25,8 @@
 //! plan moved on by one tick), `warm_trust` (and from the trust region the last tick ended
 //! with), `wall_stride` (ticks between two ticks whose wall half-planes enter the QP) and
 //! `qp_equilibrate` (clarabel rescales each QP), `qp_refine` (clarabel refines each KKT solve;
-//! social `false`, faithful `true`); the closing guard's `closing_gap` (px beyond
+//! social `false`, faithful `true`), `qp_tolerance` (clarabel's gap and feasibility tolerance for
+//! each QP, 1e-6; above 0, at most 0.01); the closing guard's `closing_gap` (px beyond
 //! contact inside which the action applied may not move towards a neighbour: it is halved, or
 //! the disc stands; social 2, faithful 0, which turns it off), `closing_standing_gap` (the gap
 //! from someone standing, at most `closing_gap`, growing to it at 1 px/tick; social 0.5) and
@@ -146,6 +147,16 @@ fn number(config: &Config, key: &str, default: f64, min: f64, inclusive: bool) -
     }
 }
 
+/// The QP tolerance: a finite number above 0 and at most 0.01, beyond which a "solved" step
+/// would no longer be the QP's.
+fn tolerance(config: &Config, default: f64) -> Result<f64, String> {
+    let x = number(config, "qp_tolerance", default, 0.0, false)?;
+    if x > 0.01 {
+        return Err(format!("parameter `qp_tolerance`: {x} must be at most 0.01"));
+    }
+    Ok(x)
+}
+
 /// A count of at least `min`.
 fn count(config: &Config, key: &str, default: usize, min: usize) -> Result<usize, String> {
     let x: usize = param(config, key, default)?;
@@ -220,6 +231,7 @@ fn mpc_config(config: &Config, forecast: usize, predictor: &str) -> Result<MpcCo
         warm_trust: param(config, "warm_trust", d.warm_trust)?,
         qp_equilibrate: param(config, "qp_equilibrate", d.qp_equilibrate)?,
         qp_refine: param(config, "qp_refine", d.qp_refine)?,
+        qp_tolerance: tolerance(config, d.qp_tolerance)?,
         wall_stride: count(config, "wall_stride", d.wall_stride, 1)?,
         closing_gap: number(config, "closing_gap", d.closing_gap, 0.0, true)?,
         closing_standing_gap: number(config, "closing_standing_gap", d.closing_standing_gap, 0.0, true)?,
@@ -567,7 +579,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 48] = [
+pub const PARAMETERS: [&str; 49] = [
     "blind_ghosts",
     "causal_ghosts",
     "clearance",
@@ -592,6 +604,7 @@ pub const PARAMETERS: [&str; 48] = [
     "q_c",
     "qp_equilibrate",
     "qp_refine",
+    "qp_tolerance",
     "quick_start",
     "reference_gap",
     "restart_path",

@@ -307,6 +307,8 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("slow_margin", "-1", "parameter `slow_margin`: -1 must be a finite number at least 0"),
         ("slow_growth", "inf", "parameter `slow_growth`: inf must be a finite number at least 0"),
         ("wall_stride", "0", "parameter `wall_stride`: 0 must be at least 1"),
+        ("qp_tolerance", "0", "parameter `qp_tolerance`: 0 must be a finite number above 0"),
+        ("qp_tolerance", "0.5", "parameter `qp_tolerance`: 0.5 must be at most 0.01"),
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
         ("blind_ghosts", "maybe", "parameter `blind_ghosts`: cannot parse `maybe`"),
         (

@@ -43,6 +43,8 @@ pub struct MpcConfig {
     /// Let clarabel refine each KKT solve iteratively (to 1e-13) against the regularisation it
     /// adds; without it every interior-point step solves the regularised system as factored.
     pub qp_refine: bool,
+    /// clarabel's duality-gap (absolute and relative) and feasibility tolerance for each QP.
+    pub qp_tolerance: f64,
     /// Ticks between two ticks whose wall half-planes enter the QP (the first tick always
     /// does); the merit still checks the wall margin at every tick.
     pub wall_stride: usize,
@@ -144,6 +146,7 @@ impl MpcConfig {
             warm_trust: false,
             qp_equilibrate: true,
             qp_refine: true,
+            qp_tolerance: 1e-6,
             wall_stride: 1,
             closing_gap: 0.0,
             closing_standing_gap: 2.0,

@@ -579,9 +579,9 @@ impl Mpc {
             verbose: false,
             max_iter: 40,
             equilibrate_enable: c.qp_equilibrate,
-            tol_gap_abs: 1e-6,
-            tol_gap_rel: 1e-6,
-            tol_feas: 1e-6,
+            tol_gap_abs: c.qp_tolerance,
+            tol_gap_rel: c.qp_tolerance,
+            tol_feas: c.qp_tolerance,
             iterative_refinement_enable: c.qp_refine,
             ..DefaultSettings::default()
         };
