@@ -377,30 +377,36 @@ fn warm_starts_across_ticks_keep_the_planner_deterministic() {
     assert_eq!(warm_run(60), warm_run(60));
 }
 
-/// Refining each KKT solve (clarabel's iterative refinement) is off in the social preset to save
-/// a quarter of the tail tick's fuel; the QPs it leaves unrefined still solve to the same plan.
-#[test]
-fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
-    // Seven of the jam's people and two walking across the west room below the passage.
+/// Six scenes of the jam for comparing two solver settings on the same problem: seven of its
+/// people and two walking across the west room below the passage, the disc at six places.
+fn each_jam_scene(mut check: impl FnMut(State, &MpcProblem<'_>)) {
     let mut spots = JAM[..7].to_vec();
     spots.extend([(200.0, 280.0, 0.0, 1.5), (330.0, 260.0, 180.0, 1.0)]);
     let map = rooms(15.0);
     let crowd = jam(&spots);
-    let mut solved = 0;
     for (i, (x, y)) in [(265.0, 300.0), (200.0, 250.0), (240.0, 230.0), (300.0, 240.0), (265.0, 200.0), (150.0, 260.0)]
         .into_iter()
         .enumerate()
     {
         let s = State { x, y, theta: 30.0 * i as f64 };
         let reference = jam_reference(s);
-        let problem = jam_problem(s, &reference, &map, &crowd);
-        let refined = Mpc::new(MpcConfig { qp_refine: true, ..MpcConfig::social() }).solve(&problem);
-        let plain = Mpc::new(MpcConfig { qp_refine: false, ..MpcConfig::social() }).solve(&problem);
+        check(s, &jam_problem(s, &reference, &map, &crowd));
+    }
+}
+
+/// Refining each KKT solve (clarabel's iterative refinement) is off in the social preset to save
+/// a quarter of the tail tick's fuel; the QPs it leaves unrefined still solve to the same plan.
+#[test]
+fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
+    let mut solved = 0;
+    each_jam_scene(|s, problem| {
+        let refined = Mpc::new(MpcConfig { qp_refine: true, ..MpcConfig::social() }).solve(problem);
+        let plain = Mpc::new(MpcConfig { qp_refine: false, ..MpcConfig::social() }).solve(problem);
         assert_eq!((plain.status, plain.qps), (refined.status, refined.qps), "at {s:?}");
         let gap = (plain.action.0 - refined.action.0).abs().max((plain.action.1 - refined.action.1).abs());
         assert!(gap < 1e-3, "at {s:?}: {:?} unrefined against {:?} refined", plain.action, refined.action);
         solved += usize::from(matches!(plain.status, sds_planning::mpc::MpcStatus::Solved { .. }));
-    }
+    });
     assert!(solved >= 3, "only {solved} of the scenes were solved by SCP, not filtered");
 }
 
@@ -408,25 +414,15 @@ fn without_kkt_refinement_the_jams_qps_solve_to_the_same_plan() {
 /// sooner; an SCP step needs no more, and the jam's scenes still end at nearly the same action.
 #[test]
 fn a_looser_qp_tolerance_solves_the_jams_qps_to_nearly_the_same_plan() {
-    let mut spots = JAM[..7].to_vec();
-    spots.extend([(200.0, 280.0, 0.0, 1.5), (330.0, 260.0, 180.0, 1.0)]);
-    let map = rooms(15.0);
-    let crowd = jam(&spots);
     let (mut worst, mut moved): (f64, usize) = (0.0, 0);
-    for (i, (x, y)) in [(265.0, 300.0), (200.0, 250.0), (240.0, 230.0), (300.0, 240.0), (265.0, 200.0), (150.0, 260.0)]
-        .into_iter()
-        .enumerate()
-    {
-        let s = State { x, y, theta: 30.0 * i as f64 };
-        let reference = jam_reference(s);
-        let problem = jam_problem(s, &reference, &map, &crowd);
-        let tight = Mpc::new(MpcConfig::social()).solve(&problem);
-        let loose = Mpc::new(MpcConfig { qp_tolerance: 1e-4, ..MpcConfig::social() }).solve(&problem);
+    each_jam_scene(|s, problem| {
+        let tight = Mpc::new(MpcConfig::social()).solve(problem);
+        let loose = Mpc::new(MpcConfig { qp_tolerance: 1e-4, ..MpcConfig::social() }).solve(problem);
         assert_eq!(loose.status, tight.status, "at {s:?}");
         let gap = (loose.action.0 - tight.action.0).abs().max((loose.action.1 - tight.action.1).abs());
         worst = worst.max(gap);
         moved += usize::from(loose.action != tight.action);
-    }
+    });
     assert!(worst < 0.01, "the looser tolerance moved an action by {worst}");
     // It stopped clarabel sooner, not nowhere: the actions differ in the last bits at least.
     assert!(moved >= 3, "the tolerance changed only {moved} of the actions");
