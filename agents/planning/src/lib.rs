@@ -10,6 +10,7 @@ pub mod mpc;
 pub mod oracle;
 pub mod predict;
 pub mod rng;
+pub mod route_forecast;
 pub mod rrt_star;
 pub mod visibility;
 
@@ -17,4 +18,5 @@ pub use geometry::{Obstacles, P2, Rect};
 pub use mpc::{Mpc, MpcConfig, MpcOutput, MpcProblem, MpcStatus, Proxemics, Separation, State};
 pub use oracle::Oracle;
 pub use predict::{ConstantVelocity, GoalKind, History, Prediction, Predictor, Seen, predictor_by_name};
+pub use route_forecast::RouteForecast;
 pub use rrt_star::{RrtConfig, RrtPath, RrtStar};

@@ -133,7 +133,7 @@ pub struct ConstantVelocity;
 
 impl ConstantVelocity {
     /// The last action: as observed, else inferred from the last two poses, else standing.
-    fn last_action(track: &[Seen]) -> (f64, f64) {
+    pub(crate) fn last_action(track: &[Seen]) -> (f64, f64) {
         let Some(last) = track.last() else { return (0.0, 0.0) };
         if let Some(a) = last.last_action {
             return a;

@@ -286,6 +286,96 @@ impl VisibilityGraph {
     }
 }
 
+/// Every corner's shortest distance to one goal, so that many starts are routed to it for the
+/// price of their own sight lines ([`VisibilityGraph::route_to`]).
+#[derive(Debug, Clone)]
+pub struct GoalField {
+    goal: P2,
+    /// Shortest distance from each corner to the goal; infinite where it has no route.
+    dist: Vec<f64>,
+    /// The next corner on each corner's route, `u32::MAX` where it sees the goal.
+    next: Vec<u32>,
+}
+
+impl GoalField {
+    /// The goal the field leads to.
+    pub fn goal(&self) -> P2 {
+        self.goal
+    }
+}
+
+impl VisibilityGraph {
+    /// The distance field of `goal` over the corners, or `None` when the goal is not free.
+    pub fn field_to(&self, goal: P2) -> Option<GoalField> {
+        if !self.point_free(goal) {
+            return None;
+        }
+        let n = self.corners.len();
+        let mut dist = vec![f64::INFINITY; n];
+        let mut next = vec![u32::MAX; n];
+        let mut done = vec![false; n];
+        let mut heap = BinaryHeap::new();
+        for (c, &corner) in self.corners.iter().enumerate() {
+            if self.tangent(c, goal - corner) && self.segment_free(corner, goal) {
+                dist[c] = corner.distance(goal);
+                heap.push(Entry { dist: dist[c], node: c });
+            }
+        }
+        while let Some(Entry { dist: d_u, node: u }) = heap.pop() {
+            if done[u] || d_u != dist[u] {
+                continue;
+            }
+            done[u] = true;
+            // Sight lines are symmetric: a corner that sees `u` along a line tangent at both
+            // reaches the goal through it.
+            for &(v, length) in &self.sight[u] {
+                let v = v as usize;
+                let d = d_u + length;
+                if !done[v] && d < dist[v] {
+                    dist[v] = d;
+                    next[v] = u as u32;
+                    heap.push(Entry { dist: d, node: v });
+                }
+            }
+        }
+        Some(GoalField { goal, dist, next })
+    }
+
+    /// The shortest route from `start` to the field's goal, without `start` and ending at the
+    /// goal, or `None` when `start` is not free or has no route. As short as
+    /// [`VisibilityGraph::shortest_path`]'s.
+    pub fn route_to(&self, field: &GoalField, start: P2) -> Option<Vec<P2>> {
+        if !self.point_free(start) {
+            return None;
+        }
+        if self.segment_free(start, field.goal) {
+            return Some(vec![field.goal]);
+        }
+        let mut best: Option<(f64, usize)> = None;
+        for (c, &corner) in self.corners.iter().enumerate() {
+            let via = start.distance(corner) + field.dist[c];
+            if via.is_finite()
+                && best.is_none_or(|(d, _)| via < d)
+                && self.tangent(c, corner - start)
+                && self.segment_free(start, corner)
+            {
+                best = Some((via, c));
+            }
+        }
+        let (_, mut c) = best?;
+        let mut route = Vec::new();
+        loop {
+            route.push(self.corners[c]);
+            match field.next[c] {
+                u32::MAX => break,
+                n => c = n as usize,
+            }
+        }
+        route.push(field.goal);
+        Some(route)
+    }
+}
+
 /// A heap entry: the nearest first, then the lowest node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Entry {
@@ -436,6 +526,25 @@ mod tests {
                 for b in &ends {
                     prop_assert_eq!(graph.segment_free(*a, *b), graph.shrunk.segment_free(*a, *b), "{:?} -> {:?}", a, b);
                 }
+            }
+        }
+
+        #[test]
+        fn routes_through_a_goal_field_are_shortest_paths(
+            walls in walls(), clearance in 0.0..15.0f64, goal in (0.0..600.0f64, 0.0..600.0f64),
+            starts in prop::collection::vec((0.0..600.0f64, 0.0..600.0f64), 1..8),
+        ) {
+            let map = Obstacles::new(600.0, 600.0, walls, clearance);
+            let graph = VisibilityGraph::new(&map);
+            let goal = P2::new(goal.0, goal.1);
+            let Some(field) = graph.field_to(goal) else {
+                prop_assert!(graph.shortest_path(goal, goal).is_none());
+                return Ok(());
+            };
+            for (sx, sy) in starts {
+                let start = P2::new(sx, sy);
+                let got = graph.route_to(&field, start).map(|r| [vec![start], r].concat());
+                check_same_route(&graph, got, graph.shortest_path(start, goal));
             }
         }
 

@@ -65,8 +65,8 @@ use sds_planning::geometry::path_length;
 use sds_planning::mpc::reference_along;
 use sds_planning::predict::{ConstantVelocity, Prediction};
 use sds_planning::{
-    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RrtConfig,
-    RrtStar, Seen, Separation, State, predictor_by_name,
+    History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RouteForecast,
+    RrtConfig, RrtStar, Seen, Separation, State, predictor_by_name,
 };
 use sds_predictor::{ModelSet, PredictorModel, RnnPredictor};
 use sds_sdk::{
@@ -465,6 +465,7 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
     // default: on validation rooms it changed nothing beyond noise (docs/RESULTS.md, "Eighth round").
     let blind: bool = param(config, "blind_ghosts", false)?;
     let causal: bool = param(config, "causal_ghosts", false)?;
+    let hedge: bool = param(config, "route_hedge", false)?;
     if name == "oracle" {
         let asset = config.assets.iter().find(|a| a.name == "oracle-ghosts").ok_or(
             "predictor `oracle` needs the ghosts' recordings, which the host attaches only to agents \
@@ -473,9 +474,21 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
         let oracle = Oracle::from_bytes(&asset.data).map_err(|e| e.to_string())?;
         return Ok((Box::new(oracle), 0, LONGEST_HORIZON));
     }
+    if name == "route" {
+        let walls = config.map.walls.iter().map(|w| Rect { min: p2(w.min), max: p2(w.max) }).collect();
+        let gems = config
+            .map
+            .gems
+            .iter()
+            .map(|g| (kernel::GoalKind::reach(kernel::GemColor::from(g.color)), p2(g.position)))
+            .collect();
+        let route = RouteForecast::new(config.map.width, config.map.height, walls, gems).hedged(hedge);
+        return Ok((Box::new(route), 0, LONGEST_HORIZON));
+    }
     if name != "rnn" {
-        let p = predictor_by_name(name)
-            .ok_or_else(|| format!("parameter `predictor`: unknown predictor `{name}`; known: cv, rnn, oracle"))?;
+        let p = predictor_by_name(name).ok_or_else(|| {
+            format!("parameter `predictor`: unknown predictor `{name}`; known: cv, route, rnn, oracle")
+        })?;
         return Ok((p, 0, LONGEST_HORIZON));
     }
     if config.assets.is_empty() {
@@ -579,7 +592,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 49] = [
+pub const PARAMETERS: [&str; 50] = [
     "blind_ghosts",
     "causal_ghosts",
     "clearance",
@@ -612,6 +625,7 @@ pub const PARAMETERS: [&str; 49] = [
     "rnn_near_refresh",
     "rnn_refresh",
     "row_budget",
+    "route_hedge",
     "rrt_per_tick",
     "safety_filter",
     "slack_weight",

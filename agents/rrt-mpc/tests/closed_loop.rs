@@ -137,6 +137,22 @@ fn paper_fig3_reaches_the_green_gem_for_50_seeds_without_touching_a_wall() {
 }
 
 #[test]
+fn the_route_forecast_reaches_the_green_gem_without_touching_a_wall() {
+    let start = Pose { x: 100.0, y: 150.0, theta: 90.0 };
+    // Someone heading for the green gem stands by the west passage: routed, but standing.
+    let by_the_door = Other { goal: Some(GoalKind::GreenGem), ..standing(1, 200.0, 200.0) };
+    for hedge in ["false", "true"] {
+        for seed in 0..8 {
+            let params = [("predictor", "route"), ("route_hedge", hedge)];
+            let mut agent = RrtMpc::init(config(seed, green(), &params)).expect("init");
+            let run = simulate(&mut agent, &three_rooms(), start, green(), &[by_the_door], 1800);
+            assert!(run.reached_at.is_some(), "hedge {hedge}, seed {seed}: did not reach the goal: {run:?}");
+            assert!(run.touched_wall_at.is_none(), "hedge {hedge}, seed {seed}: touched a wall: {run:?}");
+        }
+    }
+}
+
+#[test]
 fn east_room_start_goes_through_the_other_passage() {
     check_reaches(7, Pose { x: 400.0, y: 100.0, theta: 0.0 }, green(), &[]);
 }
@@ -287,7 +303,10 @@ fn the_known_parameters_are_exactly_those_the_code_reads() {
 #[test]
 fn unknown_predictor_refuses_to_play() {
     let err = RrtMpc::init(config(0, green(), &[("predictor", "crystal-ball")])).err();
-    assert_eq!(err.as_deref(), Some("parameter `predictor`: unknown predictor `crystal-ball`; known: cv, rnn, oracle"));
+    assert_eq!(
+        err.as_deref(),
+        Some("parameter `predictor`: unknown predictor `crystal-ball`; known: cv, route, rnn, oracle")
+    );
 }
 
 #[test]
@@ -311,6 +330,7 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("qp_tolerance", "0.5", "parameter `qp_tolerance`: 0.5 must be at most 0.01"),
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
         ("blind_ghosts", "maybe", "parameter `blind_ghosts`: cannot parse `maybe`"),
+        ("route_hedge", "1", "parameter `route_hedge`: cannot parse `1`"),
         (
             "hold_standing",
             "601",
