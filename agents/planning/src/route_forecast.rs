@@ -44,7 +44,7 @@ pub struct RouteForecast {
     gems: Vec<(GoalKind, P2)>,
     /// Prepared per distinct radius on first sight: crowds have one or two.
     routings: Vec<Routing>,
-    /// Also forecast constant velocity for whoever the route bends away from it.
+    /// Also forecast constant velocity for every ghost the route bends away from it.
     hedge: bool,
 }
 
@@ -55,8 +55,9 @@ impl RouteForecast {
         Self { width, height, walls, gems, routings: Vec::new(), hedge: false }
     }
 
-    /// Forecasts a walker whose route bends away from constant velocity both ways: the planner
-    /// then keeps clear of either future.
+    /// Forecasts a ghost whose route bends away from constant velocity both ways: the planner
+    /// then keeps clear of either future. Only ghosts: they never saw the robot and will not make
+    /// room for it, where a live walker who is forecast wrong still reacts.
     pub fn hedged(mut self, hedge: bool) -> Self {
         self.hedge = hedge;
         self
@@ -131,7 +132,7 @@ impl Predictor for RouteForecast {
             let routed = route.is_some();
             let (actions, positions) = Self::forecast(&track, route, horizon);
             out.push(Prediction { id, radius: last.radius, actions, positions });
-            if self.hedge && routed {
+            if self.hedge && routed && last.ghost {
                 let (actions, positions) = Self::forecast(&track, None, horizon);
                 let apart = positions.iter().zip(&out[out.len() - 1].positions).any(|(a, b)| a.distance(*b) > 1.0);
                 if apart {
@@ -261,7 +262,7 @@ mod tests {
     }
 
     #[test]
-    fn hedged_a_walker_whose_route_bends_is_forecast_both_ways_and_one_on_a_straight_route_once() {
+    fn hedged_a_ghost_whose_route_bends_is_forecast_both_ways_and_one_on_a_straight_route_or_live_once() {
         let bends = history(200.0, 270.0, 0.0, (1.5, 0.0), Some(GoalKind::GreenGem));
         let both = forecast().hedged(true).predict(&bends, 60);
         assert_eq!(both.len(), 2);
@@ -269,6 +270,12 @@ mod tests {
         assert_eq!(both[1], ConstantVelocity.predict(&bends, 60)[0]);
         let straight = history(150.0, 400.0, 90.0, (1.0, 0.0), Some(GoalKind::GreenGem));
         assert_eq!(forecast().hedged(true).predict(&straight, 60), forecast().predict(&straight, 60));
+        // A live walker reacts to the robot: one forecast, the route's.
+        let mut live = History::new(8);
+        let mut seen = bends.current().next().map(|(_, t)| t[0]).expect("a track");
+        seen.ghost = false;
+        live.observe(5, [(3, seen)]);
+        assert_eq!(forecast().hedged(true).predict(&live, 60), forecast().predict(&live, 60));
     }
 
     proptest! {

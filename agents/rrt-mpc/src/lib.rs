@@ -50,8 +50,11 @@
 //! first ticks; `true` grows it in the first tick, which on validation rooms was faster but
 //! touched someone more often, docs/RESULTS.md);
 //! `predictor` (`cv`; `rnn` with the models from `sds train predictor` as assets: agents whose
-//! goal the observation reveals are predicted by the GRU, the others at constant velocity; or
-//! `oracle`, an analysis bound that reads the ghosts' recorded future, never a default),
+//! goal the observation reveals are predicted by the GRU, the others at constant velocity;
+//! `route`, a goal-aware forecast that steers each gem-goer along the shortest route to its gem
+//! round the walls (`sds_planning::route_forecast`), with `route_hedge` (`true`: a ghost whose
+//! route bends away from constant velocity is forecast both ways); or `oracle`, an analysis bound
+//! that reads the ghosts' recorded future, never a default),
 //! `rnn_refresh` (ticks between two network passes for one agent, 12), `rnn_near` (px; with
 //! `rnn`, whoever is this near the robot is forecast afresh every `rnn_near_refresh` ticks
 //! instead; social 80, faithful 0, which turns it off) and `rnn_near_refresh` (1);
@@ -465,7 +468,9 @@ fn predictor_from_config(config: &Config) -> Result<(Box<dyn Predictor>, usize, 
     // default: on validation rooms it changed nothing beyond noise (docs/RESULTS.md, "Eighth round").
     let blind: bool = param(config, "blind_ghosts", false)?;
     let causal: bool = param(config, "causal_ghosts", false)?;
-    let hedge: bool = param(config, "route_hedge", false)?;
+    // On by default: the route forecast alone made more contacts than constant velocity on the
+    // Fig. 3 validation rooms, hedged for ghosts it made fewer (docs/RESULTS.md, "Eighteenth round").
+    let hedge: bool = param(config, "route_hedge", true)?;
     if name == "oracle" {
         let asset = config.assets.iter().find(|a| a.name == "oracle-ghosts").ok_or(
             "predictor `oracle` needs the ghosts' recordings, which the host attaches only to agents \
