@@ -123,17 +123,16 @@ impl Predictor for RouteForecast {
     }
 
     fn predict(&mut self, history: &History, horizon: usize) -> Vec<Prediction> {
-        let tracks: Vec<(u32, Vec<Seen>)> = history.current().map(|(id, t)| (id, t.to_vec())).collect();
-        let mut out = Vec::with_capacity(tracks.len());
-        for (id, track) in tracks {
+        let mut out = Vec::new();
+        for (id, track) in history.current() {
             let last = track[track.len() - 1];
             let from = P2::new(last.state.x, last.state.y);
             let route = last.goal.filter(|g| g.gem().is_some()).and_then(|g| self.route(last.radius, g, from));
             let routed = route.is_some();
-            let (actions, positions) = Self::forecast(&track, route, horizon);
+            let (actions, positions) = Self::forecast(track, route, horizon);
             out.push(Prediction { id, radius: last.radius, actions, positions });
             if self.hedge && routed && last.ghost {
-                let (actions, positions) = Self::forecast(&track, None, horizon);
+                let (actions, positions) = Self::forecast(track, None, horizon);
                 let apart = positions.iter().zip(&out[out.len() - 1].positions).any(|(a, b)| a.distance(*b) > 1.0);
                 if apart {
                     out.push(Prediction { id, radius: last.radius, actions, positions });

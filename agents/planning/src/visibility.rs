@@ -351,18 +351,17 @@ impl VisibilityGraph {
         if self.segment_free(start, field.goal) {
             return Some(vec![field.goal]);
         }
-        let mut best: Option<(f64, usize)> = None;
-        for (c, &corner) in self.corners.iter().enumerate() {
-            let via = start.distance(corner) + field.dist[c];
-            if via.is_finite()
-                && best.is_none_or(|(d, _)| via < d)
-                && self.tangent(c, corner - start)
-                && self.segment_free(start, corner)
-            {
-                best = Some((via, c));
-            }
-        }
-        let (_, mut c) = best?;
+        // The nearest corner by distance through it that the start sees is the route's first:
+        // sorting first means a map of many corners pays for few sight lines, not one per corner.
+        let mut via: Vec<(f64, usize)> = (0..self.corners.len())
+            .map(|c| (start.distance(self.corners[c]) + field.dist[c], c))
+            .filter(|(d, _)| d.is_finite())
+            .collect();
+        via.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut c = via
+            .into_iter()
+            .map(|(_, c)| c)
+            .find(|&c| self.tangent(c, self.corners[c] - start) && self.segment_free(start, self.corners[c]))?;
         let mut route = Vec::new();
         loop {
             route.push(self.corners[c]);
