@@ -87,7 +87,6 @@ impl RouteForecast {
     fn forecast(track: &[Seen], route: Option<Vec<P2>>, horizon: usize) -> (Vec<(f64, f64)>, Vec<P2>) {
         let last = track[track.len() - 1];
         let (v, mut w) = ConstantVelocity::last_action(track);
-        // Someone standing or backing away is not walking a route.
         let Some(route) = route.filter(|_| v > 0.0) else {
             let actions = vec![(v, w); horizon];
             let positions = crate::predict::rollout(last.state, &actions);
@@ -127,7 +126,10 @@ impl Predictor for RouteForecast {
         for (id, track) in history.current() {
             let last = track[track.len() - 1];
             let from = P2::new(last.state.x, last.state.y);
-            let route = last.goal.filter(|g| g.gem().is_some()).and_then(|g| self.route(last.radius, g, from));
+            // Someone standing or backing away is not walking a route: no route to look up.
+            let forwards = ConstantVelocity::last_action(track).0 > 0.0;
+            let route =
+                last.goal.filter(|g| forwards && g.gem().is_some()).and_then(|g| self.route(last.radius, g, from));
             let routed = route.is_some();
             let (actions, positions) = Self::forecast(track, route, horizon);
             out.push(Prediction { id, radius: last.radius, actions, positions });
