@@ -12,6 +12,7 @@ pub mod predict;
 pub mod rng;
 pub mod route_forecast;
 pub mod rrt_star;
+pub mod space_time;
 pub mod visibility;
 
 pub use geometry::{Obstacles, P2, Rect};
@@ -20,3 +21,4 @@ pub use oracle::Oracle;
 pub use predict::{ConstantVelocity, GoalKind, History, Prediction, Predictor, Seen, predictor_by_name};
 pub use route_forecast::RouteForecast;
 pub use rrt_star::{RrtConfig, RrtPath, RrtStar};
+pub use space_time::{SpaceTimeConfig, SpaceTimeGrid, SpaceTimePlan};

@@ -59,7 +59,13 @@
 //! `rnn`, whoever is this near the robot is forecast afresh every `rnn_near_refresh` ticks
 //! instead; social 80, faithful 0, which turns it off) and `rnn_near_refresh` (1);
 //! `forecast_walls` (`false`; `true`: every forecast but the oracle's slides along the walls it
-//! runs into, as the simulator moves people, instead of passing through them).
+//! runs into, as the simulator moves people, instead of passing through them);
+//! `space_time` (ticks, 0 by default: off; else a multiple of 9 up to the forecast's length):
+//! when walking the global path at top speed would come within the gap of someone's forecast
+//! within that many ticks, the MPC's references come instead from a space-time search over
+//! those ticks (`sds_planning::space_time`), which may wait or step aside before the one-second
+//! horizon sees the conflict; `space_time_gap` and `space_time_growth` (px beyond contact that
+//! search keeps at the first step, 3, and adds per second ahead, 2).
 //!
 //! Every number is checked at `init`: a negative weight, a horizon of 0 or one longer than the
 //! predictor's forecast refuses to play, naming the parameter.
@@ -69,7 +75,7 @@ use sds_planning::mpc::reference_along;
 use sds_planning::predict::{ConstantVelocity, Prediction};
 use sds_planning::{
     History, Mpc, MpcConfig, MpcProblem, MpcStatus, Obstacles, Oracle, P2, Predictor, Proxemics, Rect, RouteForecast,
-    RrtConfig, RrtStar, Seen, Separation, State, predictor_by_name,
+    RrtConfig, RrtStar, Seen, Separation, SpaceTimeConfig, SpaceTimeGrid, State, predictor_by_name,
 };
 use sds_predictor::{ModelSet, PredictorModel, RnnPredictor};
 use sds_sdk::{
@@ -129,6 +135,13 @@ pub struct RrtMpc {
     quick_start: bool,
     /// Forecasts are slid along the walls they run into (the oracle's are the truth already).
     forecast_walls: bool,
+    /// The space-time search that replaces the path's references when walking the path would
+    /// meet someone's forecast within its look-ahead; `None` when off.
+    space_time: Option<(SpaceTimeConfig, SpaceTimeGrid)>,
+    /// Since when (tick, position) the search's references have led without a break.
+    space_time_since: Option<(u64, P2)>,
+    /// The search stands aside until this tick: it led the disc nowhere for [`STUCK_WINDOW`] ticks.
+    space_time_off_until: u64,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -569,6 +582,61 @@ fn shift_reference(
     reference
 }
 
+/// The `space_time` parameters: `None` when off (0, the default).
+fn space_time_config(config: &Config, forecast: usize, predictor: &str) -> Result<Option<SpaceTimeConfig>, String> {
+    let d = SpaceTimeConfig::default();
+    let ticks = count(config, "space_time", 0, 0)?;
+    let gap = number(config, "space_time_gap", d.gap, 0.0, true)?;
+    let growth = number(config, "space_time_growth", d.growth, 0.0, true)?;
+    if ticks == 0 {
+        return Ok(None);
+    }
+    if ticks % d.step != 0 {
+        return Err(format!(
+            "parameter `space_time`: {ticks} ticks must be a multiple of the search's step, {}",
+            d.step
+        ));
+    }
+    if ticks > forecast {
+        return Err(format!(
+            "parameter `space_time`: {ticks} ticks is longer than the `{predictor}` forecast of {forecast} ticks"
+        ));
+    }
+    Ok(Some(SpaceTimeConfig { steps: ticks / d.step, gap, growth, ..d }))
+}
+
+/// The MPC's references from a space-time plan, one per MPC step, and the plan's positions, when
+/// walking the global path at top speed would come within the search's gap of someone's
+/// forecast; `None` when it would not (the path's own references stand) or no plan is found.
+#[allow(clippy::too_many_arguments)]
+fn space_time_reference(
+    st: &SpaceTimeConfig,
+    grid: &mut SpaceTimeGrid,
+    path: &[P2],
+    cursor: usize,
+    state: State,
+    radius: f64,
+    target: P2,
+    arrive: f64,
+    others: &[Prediction],
+    steps: usize,
+    step: usize,
+) -> Option<(Vec<P2>, Vec<P2>)> {
+    let me = P2::new(state.x, state.y);
+    let mut walk = vec![me];
+    let mut cursor = cursor;
+    walk.extend(reference_along(path, me, &mut cursor, st.speed * st.step as f64, st.steps));
+    if grid.route_clear(st, &walk, radius, others) {
+        return None;
+    }
+    if grid.target().is_none_or(|t| t.distance(target) > 10.0) {
+        grid.set_target(target);
+    }
+    let plan = grid.plan(st, state, radius, arrive, others)?;
+    let reference = (1..=steps).map(|i| plan.at((i * step) as f64, st.step)).collect();
+    Some((reference, plan.positions))
+}
+
 /// Mean distance per tick along a forecast, px/tick.
 fn mean_speed(positions: &[P2]) -> f64 {
     if positions.len() < 2 {
@@ -597,7 +665,7 @@ fn social_goal(kind: GoalKind) -> Option<kernel::GoalKind> {
 
 /// Every parameter rrt-mpc reads. Any other name refuses to play, so a misspelt parameter (or one a
 /// newer build knows) is an error naming it instead of a default silently kept.
-pub const PARAMETERS: [&str; 50] = [
+pub const PARAMETERS: [&str; 53] = [
     "blind_ghosts",
     "causal_ghosts",
     "clearance",
@@ -636,6 +704,9 @@ pub const PARAMETERS: [&str; 50] = [
     "slack_weight",
     "slow_growth",
     "slow_margin",
+    "space_time",
+    "space_time_gap",
+    "space_time_growth",
     "sqp",
     "standing_margin",
     "standing_speed",
@@ -675,6 +746,10 @@ impl Agent for RrtMpc {
             .filter(|p| map.point_free(*p))
             .collect();
         let horizon_ticks = mpc_cfg.horizon * mpc_cfg.step;
+        let space_time = space_time_config(&config, forecast, predictor.name())?.map(|c| {
+            let grid = SpaceTimeGrid::new(&map, config.radius, c.cell);
+            (c, grid)
+        });
         let hold_standing = count(&config, "hold_standing", 60, 0)?;
         if hold_standing > LONGEST_HOLD {
             return Err(format!(
@@ -714,6 +789,9 @@ impl Agent for RrtMpc {
             restart_path: param(&config, "restart_path", true)?,
             quick_start: param(&config, "quick_start", false)?,
             forecast_walls: param(&config, "forecast_walls", false)?,
+            space_time,
+            space_time_since: None,
+            space_time_off_until: 0,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -748,7 +826,8 @@ impl Agent for RrtMpc {
             self.target = Some(target);
         }
         let (steps, step) = (self.mpc.cfg.horizon, self.mpc.cfg.step);
-        let mut predictions = self.predictor.predict(&self.history, steps * step);
+        let look_ahead = self.space_time.as_ref().map_or(0, |(c, _)| c.ticks()).max(steps * step);
+        let mut predictions = self.predictor.predict(&self.history, look_ahead);
         // The faithful preset keeps the paper's forecasts as they come.
         if self.hold_standing > 0 && self.mpc.cfg.separation.is_some() && self.predictor.name() == "rnn" {
             self.hold_the_standing(&mut predictions, steps * step);
@@ -764,6 +843,17 @@ impl Agent for RrtMpc {
             da.total_cmp(&db).then(a.id.cmp(&b.id))
         });
         predictions.truncate(self.mpc.cfg.max_agents);
+        // The space-time search reads the long forecasts; the MPC and the rest its own horizon's.
+        let long = if look_ahead > steps * step {
+            let long = predictions.clone();
+            for p in &mut predictions {
+                p.positions.truncate(steps * step);
+                p.actions.truncate(steps * step);
+            }
+            long
+        } else {
+            Vec::new()
+        };
         // The faithful preset is the paper's planner: its global path ignores people.
         let standing: Vec<(P2, f64)> = if self.mpc.cfg.separation.is_some() {
             predictions
@@ -785,12 +875,49 @@ impl Agent for RrtMpc {
         let cfg = &self.mpc.cfg;
         let spacing = 2.0 * step as f64;
         let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
-        let reference = if cfg.separation.is_some() && self.reference_gap > 0.0 {
-            shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
-        } else {
-            reference
-        };
         let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
+        let timed = match self.space_time.as_mut() {
+            Some((st, grid)) if obs.tick >= self.space_time_off_until => {
+                let others = if long.is_empty() { &predictions } else { &long };
+                space_time_reference(
+                    st,
+                    grid,
+                    &self.path,
+                    self.cursor,
+                    state,
+                    self.radius,
+                    target,
+                    self.rules.reach_distance,
+                    others,
+                    steps,
+                    step,
+                )
+            }
+            _ => None,
+        };
+        // A forecast that stays wrong (someone shown walking who does not move, against a wall)
+        // can have the search wait for them for ever, every tick's plan passing once they have
+        // gone. Led nowhere for two seconds, the disc follows the path's references for two.
+        match (timed.is_some(), self.space_time_since) {
+            (false, _) => self.space_time_since = None,
+            (true, None) => self.space_time_since = Some((obs.tick, me)),
+            (true, Some((since, at))) if obs.tick >= since + STUCK_WINDOW => {
+                if me.distance(at) < 4.0 {
+                    self.space_time_off_until = obs.tick + STUCK_WINDOW;
+                    self.space_time_since = None;
+                } else {
+                    self.space_time_since = Some((obs.tick, me));
+                }
+            }
+            (true, Some(_)) => {}
+        }
+        let reference = match timed.clone() {
+            Some((r, _)) => r,
+            None if cfg.separation.is_some() && self.reference_gap > 0.0 => {
+                shift_reference(reference, me, &predictions, self.radius + self.reference_gap, step)
+            }
+            None => reference,
+        };
         let problem = MpcProblem {
             state,
             last_action: self.last_action,
@@ -811,6 +938,9 @@ impl Agent for RrtMpc {
         for p in &predictions {
             let pts: Vec<Vec2> = p.positions.iter().step_by(3).map(|&q| v2(q)).collect();
             action = action.with_debug("prediction", pts);
+        }
+        if let Some((_, plan)) = timed {
+            action = action.with_debug("space-time", plan.into_iter().map(v2).collect());
         }
         action.with_debug("mpc", out.trajectory.iter().step_by(2).map(|&q| v2(q)).collect())
     }

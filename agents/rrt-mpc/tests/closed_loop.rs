@@ -152,6 +152,90 @@ fn the_route_forecast_reaches_the_green_gem_without_touching_a_wall() {
     }
 }
 
+/// Runs the agent from `start` to the green gem among `walkers` who really keep their action
+/// (the test simulator moves them, through walls), so a constant-velocity forecast of them is
+/// exact: when it reached the goal, its closest approach to any of them (centre to centre), and
+/// on how many ticks its debug output showed a space-time plan.
+fn among_walkers(agent: &mut RrtMpc, start: Pose, walkers: &[(Pose, f64)], ticks: u64) -> (Run, f64, usize) {
+    let map = three_rooms();
+    let mut others: Vec<(Pose, f64)> = walkers.to_vec();
+    let (mut pose, mut last) = (start, None);
+    let (mut closest, mut planned) = (f64::INFINITY, 0);
+    let mut run = Run {
+        reached_at: None,
+        touched_wall_at: None,
+        out_of_bounds_action: None,
+        closest_wall: f64::INFINITY,
+        end: start.position(),
+        longest_freeze: 0,
+    };
+    for tick in 0..ticks {
+        let seen = others
+            .iter()
+            .enumerate()
+            .map(|(i, &(p, v))| Other {
+                pose: p,
+                last_action: Some(Motion::Unicycle(sds_sdk::UnicycleAction { v_p: v, v_r: 0.0 })),
+                ..standing(i as u32 + 1, 0.0, 0.0)
+            })
+            .collect();
+        let obs = Observation {
+            tick,
+            pose,
+            last_action: last,
+            goal: green(),
+            goal_progress: 0.0,
+            others: seen,
+            keys: vec![],
+        };
+        let action = agent.act(&obs);
+        planned += usize::from(action.debug.iter().any(|d| d.label == "space-time"));
+        let (v, w) = action.as_unicycle().expect("a unicycle action");
+        if !(v.abs() <= 2.0 && w.abs() <= 2.0) {
+            run.out_of_bounds_action.get_or_insert((v, w));
+        }
+        let ((dx, dy), theta) = sds_sdk::kernel::unicycle_step(pose.theta, v.clamp(-2.0, 2.0), w.clamp(-2.0, 2.0));
+        let next = Vec2::new(pose.x + dx, pose.y + dy);
+        if wall_gap(&map, next) < RADIUS {
+            run.touched_wall_at.get_or_insert(tick);
+        } else {
+            (pose.x, pose.y) = (next.x, next.y);
+        }
+        pose.theta = theta;
+        last = Some(Motion::Unicycle(sds_sdk::UnicycleAction { v_p: v, v_r: w }));
+        for (p, v) in &mut others {
+            let ((dx, dy), _) = sds_sdk::kernel::unicycle_step(p.theta, *v, 0.0);
+            (p.x, p.y) = (p.x + dx, p.y + dy);
+            closest = closest.min(p.position().distance(pose.position()));
+        }
+        if pose.position().distance(Vec2::new(150.0, 500.0)) <= 15.0 {
+            run.reached_at = Some(tick + 1);
+            break;
+        }
+    }
+    run.end = pose.position();
+    (run, closest, planned)
+}
+
+#[test]
+fn the_space_time_search_lets_walkers_cross_and_reaches_the_green_gem_without_touching_anyone() {
+    let start = Pose { x: 100.0, y: 150.0, theta: 90.0 };
+    // Two people cross the way to the west passage, one of them later along the route the
+    // robot takes, so walking the path at top speed would meet them.
+    let walkers = [(Pose { x: 300.0, y: 230.0, theta: 180.0 }, 1.2), (Pose { x: 170.0, y: 420.0, theta: -60.0 }, 1.0)];
+    for seed in 0..6 {
+        let mut agent = RrtMpc::init(config(seed, green(), &[("space_time", "180")])).expect("init");
+        let (run, closest, planned) = among_walkers(&mut agent, start, &walkers, 1800);
+        assert!(run.reached_at.is_some(), "seed {seed}: did not reach the goal: {run:?}");
+        assert!(run.touched_wall_at.is_none() && run.out_of_bounds_action.is_none(), "seed {seed}: {run:?}");
+        assert!(closest >= 2.0 * RADIUS, "seed {seed}: a contact, {closest:.2} px centre to centre");
+        assert!(planned > 0, "seed {seed}: the search never led");
+    }
+    // Off, nothing shows a space-time plan.
+    let mut agent = RrtMpc::init(config(0, green(), &[])).expect("init");
+    assert_eq!(among_walkers(&mut agent, start, &walkers, 1800).2, 0);
+}
+
 #[test]
 fn east_room_start_goes_through_the_other_passage() {
     check_reaches(7, Pose { x: 400.0, y: 100.0, theta: 0.0 }, green(), &[]);
@@ -331,6 +415,11 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("warm_shift", "yes", "parameter `warm_shift`: cannot parse `yes`"),
         ("blind_ghosts", "maybe", "parameter `blind_ghosts`: cannot parse `maybe`"),
         ("route_hedge", "1", "parameter `route_hedge`: cannot parse `1`"),
+        ("space_time", "-9", "parameter `space_time`: cannot parse `-9`"),
+        ("space_time", "100", "parameter `space_time`: 100 ticks must be a multiple of the search's step, 9"),
+        ("space_time", "306", "parameter `space_time`: 306 ticks is longer than the `cv` forecast of 300 ticks"),
+        ("space_time_gap", "-1", "parameter `space_time_gap`: -1 must be a finite number at least 0"),
+        ("space_time_growth", "nan", "parameter `space_time_growth`: NaN must be a finite number at least 0"),
         (
             "hold_standing",
             "601",
