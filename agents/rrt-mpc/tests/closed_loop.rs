@@ -460,6 +460,25 @@ fn hard_gap(params: &[(&str, &str)], with_model: bool) -> (f64, f64) {
 }
 
 #[test]
+fn a_space_time_search_longer_than_the_learned_forecast_refuses_to_play() {
+    let with = |ticks: &str| {
+        let mut c = config(0, green(), &[("predictor", "rnn"), ("space_time", ticks)]);
+        let model = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/weights/predictor/conditioned.safetensors"
+        ))
+        .expect("the shipped conditioned model");
+        c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+        RrtMpc::init(c).err()
+    };
+    assert_eq!(
+        with("63").as_deref(),
+        Some("parameter `space_time`: 63 ticks is longer than the `rnn` forecast of 60 ticks")
+    );
+    assert_eq!(with("54"), None);
+}
+
+#[test]
 fn a_learned_forecast_keeps_the_wider_hard_gap_unless_the_scenario_sets_it() {
     assert_eq!(hard_gap(&[], false), (3.0, 1.0), "constant velocity");
     assert_eq!(hard_gap(&[("predictor", "rnn")], true), (6.0, 4.0), "the GRU");
