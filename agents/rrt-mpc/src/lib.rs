@@ -138,10 +138,6 @@ pub struct RrtMpc {
     /// The space-time search that replaces the path's references when walking the path would
     /// meet someone's forecast within its look-ahead; `None` when off.
     space_time: Option<(SpaceTimeConfig, SpaceTimeGrid)>,
-    /// Since when (tick, position) the search's references have led without a break.
-    space_time_since: Option<(u64, P2)>,
-    /// The search stands aside until this tick: it led the disc nowhere for [`STUCK_WINDOW`] ticks.
-    space_time_off_until: u64,
 }
 
 fn param<T: std::str::FromStr>(config: &Config, key: &str, default: T) -> Result<T, String> {
@@ -790,8 +786,6 @@ impl Agent for RrtMpc {
             quick_start: param(&config, "quick_start", false)?,
             forecast_walls: param(&config, "forecast_walls", false)?,
             space_time,
-            space_time_since: None,
-            space_time_off_until: 0,
         };
         agent.goal = Some(config.goal);
         Ok(agent)
@@ -877,7 +871,7 @@ impl Agent for RrtMpc {
         let reference = reference_along(&self.path, me, &mut self.cursor, spacing, steps);
         let state = State { x: obs.pose.x, y: obs.pose.y, theta: obs.pose.theta };
         let timed = match self.space_time.as_mut() {
-            Some((st, grid)) if obs.tick >= self.space_time_off_until => {
+            Some((st, grid)) => {
                 let others = if long.is_empty() { &predictions } else { &long };
                 space_time_reference(
                     st,
@@ -893,24 +887,8 @@ impl Agent for RrtMpc {
                     step,
                 )
             }
-            _ => None,
+            None => None,
         };
-        // A forecast that stays wrong (someone shown walking who does not move, against a wall)
-        // can have the search wait for them for ever, every tick's plan passing once they have
-        // gone. Led nowhere for two seconds, the disc follows the path's references for two.
-        match (timed.is_some(), self.space_time_since) {
-            (false, _) => self.space_time_since = None,
-            (true, None) => self.space_time_since = Some((obs.tick, me)),
-            (true, Some((since, at))) if obs.tick >= since + STUCK_WINDOW => {
-                if me.distance(at) < 4.0 {
-                    self.space_time_off_until = obs.tick + STUCK_WINDOW;
-                    self.space_time_since = None;
-                } else {
-                    self.space_time_since = Some((obs.tick, me));
-                }
-            }
-            (true, Some(_)) => {}
-        }
         let reference = match timed.clone() {
             Some((r, _)) => r,
             None if cfg.separation.is_some() && self.reference_gap > 0.0 => {
