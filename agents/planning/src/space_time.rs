@@ -212,9 +212,11 @@ impl SpaceTimeGrid {
         let Some(start) = self.nearest_free(target) else { return };
         let mut heap = BinaryHeap::new();
         self.field[start] = self.centre(start).distance(target);
-        heap.push((std::cmp::Reverse(OrdF(self.field[start])), start));
+        // Distances are finite and not negative, so their bit patterns order as they do.
+        heap.push((std::cmp::Reverse(self.field[start].to_bits()), start));
         let (nx, ny) = (self.nx as i64, self.ny as i64);
-        while let Some((std::cmp::Reverse(OrdF(d)), i)) = heap.pop() {
+        while let Some((std::cmp::Reverse(bits), i)) = heap.pop() {
+            let d = f64::from_bits(bits);
             if d > self.field[i] {
                 continue;
             }
@@ -234,7 +236,7 @@ impl SpaceTimeGrid {
                 let nd = d + self.cell * if dx != 0 && dy != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
                 if nd < self.field[j] {
                     self.field[j] = nd;
-                    heap.push((std::cmp::Reverse(OrdF(nd)), j));
+                    heap.push((std::cmp::Reverse(nd.to_bits()), j));
                 }
             }
         }
@@ -413,21 +415,6 @@ impl SpaceTimeGrid {
     /// keeps every gap from `others`' forecasts.
     pub fn route_clear(&self, cfg: &SpaceTimeConfig, route: &[P2], radius: f64, others: &[Prediction]) -> bool {
         route.iter().enumerate().skip(1).all(|(k, &p)| self.contact(cfg, p, k * cfg.step, radius, others) == 0.0)
-    }
-}
-
-/// A total order on finite distances, for the heap.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct OrdF(f64);
-impl Eq for OrdF {}
-impl PartialOrd for OrdF {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for OrdF {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0.total_cmp(&other.0)
     }
 }
 

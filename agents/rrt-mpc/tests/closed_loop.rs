@@ -47,6 +47,20 @@ struct Run {
     longest_freeze: u64,
 }
 
+impl Run {
+    /// A run that has not begun, from `start`.
+    fn from(start: Pose) -> Self {
+        Run {
+            reached_at: None,
+            touched_wall_at: None,
+            out_of_bounds_action: None,
+            closest_wall: f64::INFINITY,
+            end: start.position(),
+            longest_freeze: 0,
+        }
+    }
+}
+
 /// See [`Run::longest_freeze`].
 const FREEZE_WINDOW: usize = 90;
 
@@ -55,14 +69,7 @@ const FREEZE_WINDOW: usize = 90;
 fn simulate(agent: &mut RrtMpc, map: &StaticMap, start: Pose, goal: Goal, others: &[Other], ticks: u64) -> Run {
     let mut pose = start;
     let mut last = None;
-    let mut run = Run {
-        reached_at: None,
-        touched_wall_at: None,
-        out_of_bounds_action: None,
-        closest_wall: f64::INFINITY,
-        end: start.position(),
-        longest_freeze: 0,
-    };
+    let mut run = Run::from(start);
     let mut poses = vec![start];
     let mut freeze = 0;
     for tick in 0..ticks {
@@ -161,14 +168,7 @@ fn among_walkers(agent: &mut RrtMpc, start: Pose, walkers: &[(Pose, f64)], ticks
     let mut others: Vec<(Pose, f64)> = walkers.to_vec();
     let (mut pose, mut last) = (start, None);
     let (mut closest, mut planned) = (f64::INFINITY, 0);
-    let mut run = Run {
-        reached_at: None,
-        touched_wall_at: None,
-        out_of_bounds_action: None,
-        closest_wall: f64::INFINITY,
-        end: start.position(),
-        longest_freeze: 0,
-    };
+    let mut run = Run::from(start);
     for tick in 0..ticks {
         let seen = others
             .iter()
@@ -447,28 +447,28 @@ fn rnn_without_weights_or_with_bad_weights_refuses_to_play() {
 fn hard_gap(params: &[(&str, &str)], with_model: bool) -> (f64, f64) {
     let mut c = config(0, green(), params);
     if with_model {
-        let model = std::fs::read(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../scenarios/weights/predictor/conditioned.safetensors"
-        ))
-        .expect("the shipped conditioned model");
-        c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+        with_the_shipped_model(&mut c);
     }
     let agent = RrtMpc::init(c).expect("init");
     let s = agent.mpc_config().separation.as_ref().expect("the social preset separates");
     (s.margin, s.growth)
 }
 
+/// Gives the agent's config the shipped goal-conditioned GRU as its model asset.
+fn with_the_shipped_model(c: &mut Config) {
+    let model = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/weights/predictor/conditioned.safetensors"
+    ))
+    .expect("the shipped conditioned model");
+    c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+}
+
 #[test]
 fn a_space_time_search_longer_than_the_learned_forecast_refuses_to_play() {
     let with = |ticks: &str| {
         let mut c = config(0, green(), &[("predictor", "rnn"), ("space_time", ticks)]);
-        let model = std::fs::read(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../scenarios/weights/predictor/conditioned.safetensors"
-        ))
-        .expect("the shipped conditioned model");
-        c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+        with_the_shipped_model(&mut c);
         RrtMpc::init(c).err()
     };
     assert_eq!(
@@ -616,12 +616,7 @@ fn gets_past_someone_standing_in_a_passage() {
 /// a visible goal, through the goal-conditioned GRU.
 fn forecast_of_someone_standing(ticks: u64, hold: &str) -> Vec<Vec2> {
     let mut c = config(2, green(), &[("predictor", "rnn"), ("hold_standing", hold)]);
-    let model = std::fs::read(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/weights/predictor/conditioned.safetensors"
-    ))
-    .expect("the shipped conditioned model");
-    c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
+    with_the_shipped_model(&mut c);
     let mut agent = RrtMpc::init(c).expect("init");
     let mut other = standing(3, 120.0, 400.0);
     other.ghost = false;
