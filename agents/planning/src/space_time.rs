@@ -285,7 +285,6 @@ impl SpaceTimeGrid {
             self.stamp = 1;
         }
         let reach = cfg.reach();
-        let per_step = reach;
         let (hs, hc) = start.theta.to_radians().sin_cos();
         let heading = P2::new(hc, hs);
         let span = (reach / self.cell).ceil() as i64;
@@ -296,7 +295,7 @@ impl SpaceTimeGrid {
         if !h0.is_finite() {
             return None;
         }
-        heap.push(Node { f: h0 / per_step, g: 0.0, k: 0, cell: usize::MAX, parent: 0, terminal: false });
+        heap.push(Node { f: h0 / reach, g: 0.0, k: 0, cell: usize::MAX, parent: 0, terminal: false });
         // For a search stopped short: the deepest node expanded, of those the cheapest by estimate.
         let mut fallback: Option<(f64, usize, usize)> = None;
         let mut expansions = 0;
@@ -373,12 +372,12 @@ impl SpaceTimeGrid {
                     let arrived = left <= arrive;
                     if arrived || k == cfg.steps {
                         // A complete plan: at the goal, or out of steps with the way left to pay.
-                        let f = if arrived { g } else { g + left / per_step };
+                        let f = if arrived { g } else { g + left / reach };
                         nodes.push((q, j, id));
                         let leaf = nodes.len() - 1;
                         heap.push(Node { f, g, k, cell: j, parent: leaf, terminal: true });
                     } else {
-                        heap.push(Node { f: g + left / per_step, g, k, cell: j, parent: id, terminal: false });
+                        heap.push(Node { f: g + left / reach, g, k, cell: j, parent: id, terminal: false });
                     }
                 }
             }
@@ -398,8 +397,7 @@ impl SpaceTimeGrid {
         }
         chain.push(here);
         chain.reverse();
-        let clear =
-            chain.iter().enumerate().skip(1).all(|(k, &p)| self.contact(cfg, p, k * cfg.step, radius, others) == 0.0);
+        let clear = self.route_clear(cfg, &chain, radius, others);
         Some(SpaceTimePlan { positions: chain, cost, clear, complete })
     }
 
