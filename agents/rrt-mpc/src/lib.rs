@@ -60,7 +60,8 @@
 //! instead; social 80, faithful 0, which turns it off) and `rnn_near_refresh` (1);
 //! `forecast_walls` (`false`; `true`: every forecast but the oracle's slides along the walls it
 //! runs into, as the simulator moves people, instead of passing through them);
-//! `space_time` (ticks, 0 by default: off; else a multiple of 9 up to the forecast's length):
+//! `space_time` (ticks, 0 by default: off; else a multiple of 9 up to 300; past the GRU's 60
+//! ticks its forecast holds each neighbour's last predicted action):
 //! when walking the global path at top speed would come within the gap of someone's forecast
 //! within that many ticks, the MPC's references come instead from a space-time search over
 //! those ticks (`sds_planning::space_time`), which may wait or step aside before the one-second
@@ -579,7 +580,12 @@ fn shift_reference(
 }
 
 /// The `space_time` parameters: `None` when off (0, the default).
-fn space_time_config(config: &Config, forecast: usize, predictor: &str) -> Result<Option<SpaceTimeConfig>, String> {
+///
+/// The search may look past a learned forecast: the GRU's predictor holds each neighbour's last
+/// predicted action beyond its 60 ticks, which on validation rooms made a 90-tick search as safe
+/// as constant velocity (docs/RESULTS.md, "Twentieth round"). Its limit is the longest forecast
+/// the other predictors serve.
+fn space_time_config(config: &Config) -> Result<Option<SpaceTimeConfig>, String> {
     let d = SpaceTimeConfig::default();
     let ticks = count(config, "space_time", 0, 0)?;
     let gap = number(config, "space_time_gap", d.gap, 0.0, true)?;
@@ -593,9 +599,9 @@ fn space_time_config(config: &Config, forecast: usize, predictor: &str) -> Resul
             d.step
         ));
     }
-    if ticks > forecast {
+    if ticks > LONGEST_HORIZON {
         return Err(format!(
-            "parameter `space_time`: {ticks} ticks is longer than the `{predictor}` forecast of {forecast} ticks"
+            "parameter `space_time`: {ticks} ticks must be at most {LONGEST_HORIZON} (5 s, the longest forecast)"
         ));
     }
     Ok(Some(SpaceTimeConfig { steps: ticks / d.step, gap, growth, ..d }))
@@ -742,7 +748,7 @@ impl Agent for RrtMpc {
             .filter(|p| map.point_free(*p))
             .collect();
         let horizon_ticks = mpc_cfg.horizon * mpc_cfg.step;
-        let space_time = space_time_config(&config, forecast, predictor.name())?.map(|c| {
+        let space_time = space_time_config(&config)?.map(|c| {
             let grid = SpaceTimeGrid::new(&map, config.radius, c.cell);
             (c, grid)
         });

@@ -417,7 +417,7 @@ fn bad_numbers_refuse_to_play_naming_the_parameter() {
         ("route_hedge", "1", "parameter `route_hedge`: cannot parse `1`"),
         ("space_time", "-9", "parameter `space_time`: cannot parse `-9`"),
         ("space_time", "100", "parameter `space_time`: 100 ticks must be a multiple of the search's step, 9"),
-        ("space_time", "306", "parameter `space_time`: 306 ticks is longer than the `cv` forecast of 300 ticks"),
+        ("space_time", "306", "parameter `space_time`: 306 ticks must be at most 300 (5 s, the longest forecast)"),
         ("space_time_gap", "-1", "parameter `space_time_gap`: -1 must be a finite number at least 0"),
         ("space_time_growth", "nan", "parameter `space_time_growth`: NaN must be a finite number at least 0"),
         (
@@ -464,18 +464,28 @@ fn with_the_shipped_model(c: &mut Config) {
     c.assets.push(sds_sdk::Asset { name: "model".into(), data: model });
 }
 
+/// The GRU forecasts 60 ticks; a search of 90 reads its forecast on, each neighbour holding
+/// its last predicted action, and leads the robot across the walkers to the gem.
 #[test]
-fn a_space_time_search_longer_than_the_learned_forecast_refuses_to_play() {
-    let with = |ticks: &str| {
-        let mut c = config(0, green(), &[("predictor", "rnn"), ("space_time", ticks)]);
+fn a_space_time_search_past_the_learned_forecast_reads_it_on_and_leads() {
+    let start = Pose { x: 100.0, y: 150.0, theta: 90.0 };
+    let walkers = [(Pose { x: 300.0, y: 230.0, theta: 180.0 }, 1.2), (Pose { x: 170.0, y: 420.0, theta: -60.0 }, 1.0)];
+    for seed in 0..3 {
+        let mut c = config(seed, green(), &[("predictor", "rnn"), ("space_time", "90")]);
         with_the_shipped_model(&mut c);
-        RrtMpc::init(c).err()
-    };
+        let mut agent = RrtMpc::init(c).expect("a 90-tick search with the 60-tick GRU plays");
+        let (run, closest, planned) = among_walkers(&mut agent, start, &walkers, 1800);
+        assert!(run.reached_at.is_some(), "seed {seed}: did not reach the goal: {run:?}");
+        assert!(run.touched_wall_at.is_none() && run.out_of_bounds_action.is_none(), "seed {seed}: {run:?}");
+        assert!(closest >= 2.0 * RADIUS, "seed {seed}: a contact, {closest:.2} px centre to centre");
+        assert!(planned > 0, "seed {seed}: the search never led");
+    }
+    let mut c = config(0, green(), &[("predictor", "rnn"), ("space_time", "306")]);
+    with_the_shipped_model(&mut c);
     assert_eq!(
-        with("63").as_deref(),
-        Some("parameter `space_time`: 63 ticks is longer than the `rnn` forecast of 60 ticks")
+        RrtMpc::init(c).err().as_deref(),
+        Some("parameter `space_time`: 306 ticks must be at most 300 (5 s, the longest forecast)")
     );
-    assert_eq!(with("54"), None);
 }
 
 #[test]
