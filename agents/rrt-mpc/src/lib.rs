@@ -582,9 +582,9 @@ fn shift_reference(
 /// The `space_time` parameters: `None` when off (0, the default).
 ///
 /// The search may look past a learned forecast: the GRU's predictor holds each neighbour's last
-/// predicted action beyond its 60 ticks, which on validation rooms made a 90-tick search as safe
-/// as constant velocity (docs/RESULTS.md, "Twentieth round"). Its limit is the longest forecast
-/// the other predictors serve.
+/// predicted action beyond its 60 ticks. With it a 90-tick search was safer in some validation
+/// rooms and less safe in others, no safer over twenty (docs/RESULTS.md, "Twentieth round"). Its
+/// limit is the longest forecast the other predictors serve.
 fn space_time_config(config: &Config) -> Result<Option<SpaceTimeConfig>, String> {
     let d = SpaceTimeConfig::default();
     let ticks = count(config, "space_time", 0, 0)?;
